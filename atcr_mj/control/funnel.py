@@ -1,0 +1,106 @@
+"""Prescribed performance: the funnel ``ρ_i(t)`` and the transformed error ``η_i`` (Sec. III-B).
+
+Performance function (erratum 3 fixed: the offset is ``ρ_i∞``, not ``ρ_∞``)::
+
+    ρ_i(t) = (ρ_i0 − ρ_i∞) exp(−k_ρ,i t) + ρ_i∞,     ρ_i0 > ρ_i∞ > 0,
+
+constraint ``−ε_i ρ_i(t) < e_i(t) < ε_i ρ_i(t)`` with ``0 < ε_i ≤ 1``, and transformed error::
+
+    η_i = ½ ln((ε_i ρ_i + e_i) / (ε_i ρ_i − e_i)) = artanh(r_i),   r_i = e_i / (ε_i ρ_i).
+
+Its derivative, eq. (22), is ``η̇ = Φ + Λ ė`` with (erratum 1 fixed: ``Λ_i`` carries ``ρ_i``)::
+
+    Λ_i = ε_i ρ_i / (ε_i² ρ_i² − e_i²),     φ_i = −ε_i ρ̇_i e_i / (ε_i² ρ_i² − e_i²).
+
+Useful identities used by the controller: ``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)`` and
+``−Λ_i⁻¹ φ_i = ρ̇_i e_i / ρ_i``.
+
+Funnel exit (paper notes, item 7). ``η`` is undefined for ``|r_i| ≥ 1``. The policy here,
+``saturate``: ``r_i`` is clipped to ``±r_max`` (default 0.999) before ``η``, ``Λ`` and ``Φ`` are
+formed, so every output stays finite; the step is flagged in ``violated`` and counted by the
+metrics. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the funnel's centre line, 0 on its
+boundary and negative outside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Array = np.ndarray
+
+
+@dataclass
+class FunnelConfig:
+    """Performance funnel per axis ``[x, y, θ]``."""
+
+    rho0: tuple[float, float, float] = field(
+        default=(1.5, 1.5, 1.0), metadata={"help": "rho_i0, initial funnel half-width (m, m, rad)"}
+    )
+    rho_inf: tuple[float, float, float] = field(
+        default=(0.01, 0.01, 0.05), metadata={"help": "rho_i_inf, final funnel half-width"}
+    )
+    k_rho: tuple[float, float, float] = field(
+        default=(1.0, 1.0, 1.0), metadata={"help": "k_rho, funnel decay rate (1/s)"}
+    )
+    eps: tuple[float, float, float] = field(
+        default=(1.0, 1.0, 1.0), metadata={"help": "epsilon_i in (0, 1]"}
+    )
+    r_max: float = field(
+        default=0.999, metadata={"help": "exit policy: |e/(eps rho)| is clipped to r_max"}
+    )
+
+
+@dataclass(frozen=True)
+class FunnelState:
+    """Funnel quantities at one instant, each (N, 3) except ``rho*`` which are (3,)."""
+
+    rho: Array
+    rho_dot: Array
+    eta: Array
+    Lambda: Array
+    Phi: Array
+    r: Array
+    margin: Array
+    violated: Array
+
+
+class Funnel:
+    """``ρ(t)``, ``ρ̇(t)``, ``ρ̈(t)`` and the transform ``e ↦ (η, Λ, Φ)``."""
+
+    def __init__(self, cfg: FunnelConfig) -> None:
+        self.cfg = cfg
+        self.rho0 = np.asarray(cfg.rho0, dtype=float)
+        self.rho_inf = np.asarray(cfg.rho_inf, dtype=float)
+        self.k = np.asarray(cfg.k_rho, dtype=float)
+        self.eps = np.asarray(cfg.eps, dtype=float)
+        self.r_max = float(cfg.r_max)
+
+    def rho(self, t: float) -> Array:
+        return (self.rho0 - self.rho_inf) * np.exp(-self.k * t) + self.rho_inf
+
+    def rho_dot(self, t: float) -> Array:
+        return -self.k * (self.rho0 - self.rho_inf) * np.exp(-self.k * t)
+
+    def rho_ddot(self, t: float) -> Array:
+        return self.k**2 * (self.rho0 - self.rho_inf) * np.exp(-self.k * t)
+
+    def bound(self, t: float) -> Array:
+        """The constraint ``ε_i ρ_i(t)``, shape (3,)."""
+        return self.eps * self.rho(t)
+
+    def transform(self, e: Array, t: float) -> FunnelState:
+        """``η``, ``Λ``, ``Φ`` of eq. (22) for errors ``e`` (N, 3), with the exit policy."""
+        rho, rho_dot = self.rho(t), self.rho_dot(t)
+        er = self.eps * rho
+        r_raw = e / er
+        violated = np.abs(r_raw) >= 1.0
+        r = np.clip(np.nan_to_num(r_raw, nan=0.0), -self.r_max, self.r_max)
+        ec = r * er
+        den = er**2 - ec**2
+        eta = np.arctanh(r)
+        Lam = er / den
+        Phi = -self.eps * rho_dot * ec / den
+        margin = 1.0 - np.abs(r_raw)
+        return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated)

@@ -1,0 +1,47 @@
+"""Unicycle kinematics of the paper, eq. (1): ``q̇ = T(θ) u + d_v``.
+
+``q = [x, y, θ]`` (world frame), ``u = [v, ω]`` and
+
+    T(θ) = [[cos θ, 0],
+            [sin θ, 0],
+            [0,     1]].
+
+All functions take batched arrays with a leading axis ``N``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Array = np.ndarray
+
+
+def wrap_angle(a: Array | float) -> Array:
+    """Wrap angles to ``[-π, π)``."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def T_of(theta: Array) -> Array:
+    """The input matrix ``T(θ)`` of eq. (1), shape ``(N, 3, 2)``."""
+    theta = np.asarray(theta, dtype=float)
+    out = np.zeros(theta.shape + (3, 2))
+    out[..., 0, 0] = np.cos(theta)
+    out[..., 1, 0] = np.sin(theta)
+    out[..., 2, 1] = 1.0
+    return out
+
+
+def T_times_u(theta: Array, u: Array) -> Array:
+    """``T(θ) u`` without forming ``T``: ``[v cos θ, v sin θ, ω]``, shape ``(N, 3)``."""
+    v, w = u[..., 0], u[..., 1]
+    return np.stack([v * np.cos(theta), v * np.sin(theta), w], axis=-1)
+
+
+def unicycle_rhs(q: Array, u: Array, d: Array) -> Array:
+    """Right-hand side of eq. (1): ``q̇ = T(θ) u + d_v``."""
+    return T_times_u(q[..., 2], u) + d
+
+
+def unwrap_towards(angle: Array, previous: Array) -> Array:
+    """Return ``angle + 2πk`` closest to ``previous`` (keeps a wrapped angle continuous)."""
+    return previous + wrap_angle(angle - previous)

@@ -1,0 +1,41 @@
+"""Build the control objects a config names: reference, funnel, observer, controller."""
+
+from __future__ import annotations
+
+from .config import ScenarioConfig
+from .control.asmdob import ASMDOB
+from .control.baselines import PID, SMC
+from .control.eso import ESO
+from .control.funnel import Funnel
+from .control.observer import NoObserver, Observer
+from .control.ppc import PPC
+from .control.reference import Circle, Lemniscate, WaypointPath
+
+
+def make_reference(cfg: ScenarioConfig):
+    r = cfg.reference
+    if r.kind == "circle":
+        return Circle(r.radius, r.speed, tuple(r.center), r.phase)
+    if r.kind == "lemniscate":
+        return Lemniscate(r.size, r.speed, tuple(r.center), r.phase)
+    return WaypointPath(r.waypoints, r.speed, r.accel, r.lat_accel)
+
+
+def make_funnel(cfg: ScenarioConfig) -> Funnel:
+    return Funnel(cfg.funnel)
+
+
+def make_observer(cfg: ScenarioConfig) -> Observer:
+    if cfg.observer == "asmdob":
+        return ASMDOB(cfg.asmdob, cfg.h)
+    if cfg.observer == "eso":
+        return ESO(cfg.eso, cfg.h)
+    return NoObserver()
+
+
+def make_controller(cfg: ScenarioConfig, funnel: Funnel):
+    if cfg.controller == "ppc":
+        return PPC(cfg.ppc, funnel, cfg.h)
+    if cfg.controller == "smc":
+        return SMC(cfg.smc, cfg.h)
+    return PID(cfg.pid, cfg.h)

@@ -1,0 +1,73 @@
+"""Metrics of one run, computed from its trace only (never by simulating again).
+
+* ``error.{x,y,theta}.{rms,max,mean}`` — statistics of the absolute error ``|e_i(t)|`` over
+  the whole run, as in the paper's Table 1 (``e_3 = wrap(θ − φ)``).
+* ``steady_state.max_abs_xy`` — ``max_t max(|e_x|, |e_y|)`` for ``t ≥ steady_state.from_s``.
+* ``funnel`` — ``held`` (no control tick with ``|e_i| ≥ ε_i ρ_i`` on any axis), the number of
+  violating ticks per axis and in all, the first violation time and ``min_margin``
+  (``min 1 − |e_i|/(ε_i ρ_i)``).
+* ``estimation.rmse.{x,y,theta}`` — RMS of ``d̂ − d_true`` per channel; ``settle_s`` — the time
+  after which ``max_i |d̂_i − d_true,i|`` stays below ``settle_tol`` (``null`` if never).
+* ``status`` — ``diverged`` (the engine reported a fault), else ``funnel_violated``, else
+  ``ok``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .trace import Trace
+
+AXES = ("x", "y", "theta")
+
+
+def _stats(a: np.ndarray) -> dict:
+    a = np.abs(a)
+    return {"rms": float(np.sqrt(np.mean(a**2))), "max": float(a.max()), "mean": float(a.mean())}
+
+
+def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
+    """Metrics of run 0 of ``trace`` (see the module docstring)."""
+    t = trace.t
+    e = trace["e"][:, 0]
+    bound = trace["bound"][:, 0]
+    out: dict = {"duration_s": float(t[-1]) if len(t) else 0.0, "ticks": int(len(t))}
+    out["error"] = {ax: _stats(e[:, i]) for i, ax in enumerate(AXES)}
+    ss = t >= steady_from
+    out["steady_state"] = {
+        "from_s": steady_from,
+        "max_abs_xy": float(np.abs(e[ss, :2]).max()) if ss.any() else None,
+        "rms_xy": float(np.sqrt(np.mean(e[ss, :2] ** 2))) if ss.any() else None,
+    }
+    viol = np.abs(e) >= bound
+    margin = 1.0 - np.abs(e) / bound
+    any_v = viol.any(axis=1)
+    out["funnel"] = {
+        "held": bool(not any_v.any()),
+        "violations": int(any_v.sum()),
+        "violations_axis": {ax: int(viol[:, i].sum()) for i, ax in enumerate(AXES)},
+        "first_violation_s": float(t[np.argmax(any_v)]) if any_v.any() else None,
+        "min_margin": float(margin.min()),
+        "min_margin_axis": {ax: float(margin[:, i].min()) for i, ax in enumerate(AXES)},
+    }
+    err = trace["d_hat"][:, 0] - trace["d_true"][:, 0]
+    bad = np.abs(err).max(axis=1) >= settle_tol
+    if not bad.any():
+        settle = 0.0
+    elif bad[-1]:
+        settle = None
+    else:
+        settle = float(t[np.nonzero(bad)[0][-1] + 1])
+    out["estimation"] = {
+        "rmse": {ax: float(np.sqrt(np.mean(err[:, i] ** 2))) for i, ax in enumerate(AXES)},
+        "settle_s": settle,
+        "settle_tol": settle_tol,
+    }
+    if trace.fault:
+        status = "diverged"
+    elif any_v.any():
+        status = "funnel_violated"
+    else:
+        status = "ok"
+    out["status"] = status
+    return out

@@ -1,0 +1,131 @@
+"""One run: config → engine → trace → metrics → files. The Python API behind the CLI.
+
+>>> from atcr_mj import scenarios, run
+>>> cfg = scenarios.get("paper_circle")
+>>> result = run.run(cfg, out_dir=None)          # simulate and compute metrics only
+>>> result.metrics["error"]["x"]["rms"]          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as metrics_mod
+from .config import ScenarioConfig, to_dict, validate
+from .control.disturbance import Disturbance
+from .engines.base import closed_loop
+from .engines.kinematic import KinematicPlant
+from .factory import make_controller, make_funnel, make_observer, make_reference
+from .trace import Trace, atomic_write
+
+
+@dataclass
+class RunResult:
+    config: ScenarioConfig
+    trace: Trace
+    metrics: dict
+    out_dir: Path | None = None
+
+
+def initial_state(cfg: ScenarioConfig, controller, reference) -> np.ndarray:
+    """``q(0)``; with ``initial.theta = nan`` the heading is the controller's first ``φ(0)``.
+
+    The paper does not give ``θ(0)`` (paper notes, item 6). Starting aligned with the
+    first planar command makes ``e_3(0) = 0``, which the heading funnel needs.
+    """
+    q0 = np.array([[cfg.initial.x, cfg.initial.y, 0.0]])
+    if math.isnan(cfg.initial.theta):
+        controller.reset(q0)
+        zero = np.zeros((1, 3))
+        out = controller(0.0, q0, reference.sample(0.0), zero, zero)
+        q0[0, 2] = float(np.arctan2(out.m[0, 1], out.m[0, 0]))
+    else:
+        q0[0, 2] = cfg.initial.theta
+    return q0
+
+
+def make_plant(cfg: ScenarioConfig):
+    if cfg.engine == "kinematic":
+        dist = Disturbance(cfg.disturbance, n=1, seed=cfg.seed, duration=cfg.duration)
+        return KinematicPlant(dist, cfg.plant_dt, cfg.limits.v_max, cfg.limits.w_max)
+    from .engines.physics import PhysicsPlant  # MuJoCo only when asked for
+
+    return PhysicsPlant(cfg)
+
+
+def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
+    """Run the closed loop of ``cfg`` and return its trace (no files)."""
+    validate(cfg)
+    reference = make_reference(cfg)
+    funnel = make_funnel(cfg)
+    controller = make_controller(cfg, funnel)
+    observer = make_observer(cfg)
+    q0 = initial_state(cfg, controller, reference)
+    plant = make_plant(cfg)
+    return closed_loop(plant, controller, observer, reference, funnel, cfg.duration, cfg.h, q0,
+                       progress=progress)
+
+
+def evaluate(cfg: ScenarioConfig, trace: Trace, wall_time: float) -> dict:
+    m = metrics_mod.compute(trace, cfg.steady_from, cfg.settle_tol)
+    result = {
+        "scenario": cfg.name,
+        "engine": cfg.engine,
+        "controller": cfg.controller,
+        "observer": cfg.observer,
+        "status": m.pop("status"),
+        **m,
+        "wall_time_s": wall_time,
+        "realtime_factor": (m["duration_s"] / wall_time) if wall_time > 0 else None,
+    }
+    if trace.fault:
+        result["fault"] = {"message": trace.fault, "time_s": trace.fault_time,
+                           "last_state": trace["q"][-1, 0].tolist() if len(trace.t) else None}
+    result["config"] = to_dict(cfg)
+    return result
+
+
+def run(
+    cfg: ScenarioConfig,
+    out_dir: str | Path | None = None,
+    render: bool = True,
+    progress: bool = False,
+) -> RunResult:
+    """Simulate ``cfg``; if ``out_dir`` is given write metrics.json, trace.npz and figures."""
+    t0 = time.perf_counter()
+    trace = simulate(cfg, progress=progress)
+    wall = time.perf_counter() - t0
+    metrics = evaluate(cfg, trace, wall)
+    res = RunResult(cfg, trace, metrics, Path(out_dir) if out_dir else None)
+    if out_dir is not None:
+        write_outputs(res, render)
+    return res
+
+
+def write_outputs(res: RunResult, render: bool) -> None:
+    out = res.out_dir
+    assert out is not None
+    out.mkdir(parents=True, exist_ok=True)
+    res.trace.save(out / "trace.npz")
+    write_json(out / "metrics.json", res.metrics)
+    if render:
+        from .render import plots
+
+        plots.run_figures(res.trace, res.config, out)
+
+
+def write_json(path: Path, obj: dict) -> None:
+    text = json.dumps(obj, indent=2, allow_nan=False, default=_json_default)
+    atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o))

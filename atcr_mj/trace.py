@@ -1,0 +1,103 @@
+"""The recorded time series of a run: what metrics, plots, video and reports read.
+
+Arrays have a leading time axis ``K`` and a batch axis ``N``: ``q`` is ``(K, N, 3)``. A
+saved ``trace.npz`` holds one run (``N = 1`` squeezed away): ``t (K,)``, ``q (K, 3)``,
+``q_ref (K, 3)`` = ``[x_d, y_d, φ]``, ``e``, ``u`` (commanded), ``u_applied``, ``d_true``,
+``d_hat``, ``rho``, ``bound`` (``ε ρ``), ``margin`` (``1 − |e|/(ε ρ)``), and any engine extras
+(slip, wheel speeds, torques) under their own names.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+Array = np.ndarray
+
+CORE = ("q", "p_ref", "v_ref", "phi", "e", "u", "u_applied", "d_true", "d_hat", "rho", "bound")
+
+
+@dataclass
+class Trace:
+    t: Array
+    data: dict[str, Array]
+    fault: str | None = None
+    fault_time: float | None = None
+    meta: dict = field(default_factory=dict)
+
+    # -------------------------------------------------------------- recording
+    @classmethod
+    def allocate(cls, K: int, n: int) -> Trace:
+        tr = cls(np.zeros(K), {})
+        tr._K, tr._n = K, n
+        return tr
+
+    def put(self, k: int, t: float, extras: dict[str, Array], **values: Array) -> None:
+        self.t[k] = t
+        for name, val in {**values, **extras}.items():
+            arr = np.asarray(val, dtype=float)
+            if arr.ndim == 0 or (name in ("rho", "bound") and arr.ndim == 1):
+                arr = np.broadcast_to(arr, (self._n,) + arr.shape)
+            buf = self.data.get(name)
+            if buf is None:
+                buf = self.data[name] = np.full((self._K,) + arr.shape, np.nan)
+            buf[k] = arr
+
+    def truncate(self, K: int) -> Trace:
+        return Trace(self.t[:K].copy(), {k: v[:K].copy() for k, v in self.data.items()})
+
+    # -------------------------------------------------------------- access
+    def __getitem__(self, name: str) -> Array:
+        return self.data[name]
+
+    @property
+    def n(self) -> int:
+        return self.data["q"].shape[1]
+
+    @property
+    def q_ref(self) -> Array:
+        return np.concatenate([self.data["p_ref"], self.data["phi"][..., None]], axis=-1)
+
+    @property
+    def margin(self) -> Array:
+        return 1.0 - np.abs(self.data["e"]) / self.data["bound"]
+
+    def run(self, i: int) -> Trace:
+        """The ``i``-th run of a batch as an ``N = 1`` trace."""
+        return Trace(self.t, {k: v[:, i : i + 1] for k, v in self.data.items()},
+                     self.fault, self.fault_time, dict(self.meta))
+
+    # -------------------------------------------------------------- files
+    def save(self, path: str | Path) -> None:
+        """Write one run (N must be 1) atomically: temporary file, then rename."""
+        assert self.n == 1, "save() writes one run; use run(i) first"
+        arrays = {k: v[:, 0] for k, v in self.data.items()}
+        arrays["q_ref"] = self.q_ref[:, 0]
+        arrays["margin"] = self.margin[:, 0]
+        atomic_write(path, lambda f: np.savez_compressed(f, t=self.t, **arrays))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trace:
+        with np.load(path) as z:
+            t = z["t"]
+            data = {k: z[k][:, None] for k in z.files if k not in ("t", "q_ref", "margin")}
+        return cls(t, data)
+
+
+def atomic_write(path: str | Path, write) -> None:
+    """Call ``write(fileobj)`` on a temporary file in the same folder, then rename it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

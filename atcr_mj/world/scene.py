@@ -1,0 +1,172 @@
+"""Scene composition: robot + floor (+ patches) + a roped chain of 0-10 trolleys.
+
+Built with ``mujoco.MjSpec`` (robot XML as the root spec so its options are kept:
+dt 2 ms, implicitfast, elliptic cones, impratio 10; trolleys attached with a prefix
+``trolley{k}_``). All config overrides are applied in the spec before ``compile()``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from atcr_mj.world.floor import FloorConfig, add_floor
+from atcr_mj.world.robot import (
+    SENSORS,
+    WHEEL_ACTUATORS,
+    WHEEL_GEOMS,
+    WHEEL_JOINTS,
+    RobotConfig,
+    load_robot_spec,
+    robot_geometry,
+    set_robot_pose,
+)
+from atcr_mj.world.trolleys import CASTERS, TrolleyConfig, add_trolley_chain, check_n_trolleys
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """Ids and geometry that engines need (all ids refer to ``Scene.model``)."""
+
+    base_body_id: int
+    base_qpos_adr: int  # qpos[adr:adr+3] = position, [adr+3:adr+7] = quat (w, x, y, z)
+    base_dof_adr: int  # qvel[adr:adr+3] = world lin. vel, [adr+3:adr+6] = body ang. vel
+    wheel_actuator_ids: tuple[int, ...]  # (fl, fr, rl, rr)
+    wheel_joint_ids: tuple[int, ...]
+    wheel_dof_adrs: tuple[int, ...]
+    wheel_qpos_adrs: tuple[int, ...]
+    wheel_geom_ids: tuple[int, ...]
+    sensor_adr: dict[str, int]
+    sensor_dim: dict[str, int]
+    floor_geom_ids: tuple[int, ...]  # all floor geoms: base floor first, then patch tiles
+    floor_mu: tuple[float, ...]  # nominal sliding mu per floor geom
+    patch_geom_ids: tuple[int, ...]  # patch tiles (a patch may be split into several)
+    patch_mu: tuple[float, ...]  # nominal mu per patch tile
+    patch_index: tuple[int, ...]  # index into FloorConfig.patches per patch tile
+    trolley_body_ids: tuple[int, ...]  # frame body of trolley 1..n (1 = next to robot)
+    trolley_qpos_adrs: tuple[int, ...]
+    trolley_dof_adrs: tuple[int, ...]
+    caster_geom_ids: tuple[int, ...]
+    tendon_ids: tuple[int, ...]  # hitch rope first, then rope k -> k+1
+    tendon_lengths: tuple[float, ...]  # rope length L (upper limit) per tendon
+    hitch_site_id: int
+    wheel_radius: float
+    half_track: float  # lateral wheel-centre to base-centre distance (track = 2x)
+    wheelbase: float
+    n_trolleys: int
+    robot_pose: tuple[float, float, float]
+
+    @property
+    def track(self) -> float:
+        return 2.0 * self.half_track
+
+    def sensor(self, data: mujoco.MjData, name: str) -> np.ndarray:
+        """View of ``data.sensordata`` for the named sensor."""
+        a = self.sensor_adr[name]
+        return data.sensordata[a : a + self.sensor_dim[name]]
+
+
+@dataclass
+class Scene:
+    """Compiled scene. ``model.qpos0`` is the rest pose (robot at ``robot_pose``)."""
+
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    info: SceneInfo
+
+    def initial_qpos(self) -> np.ndarray:
+        """Rest configuration: robot at ``robot_pose`` with wheels on the floor
+        (~0.25 mm static penetration already subtracted), trolleys in line, ropes 5 mm slack.
+        """
+        return self.model.qpos0.copy()
+
+    def make_data(self) -> mujoco.MjData:
+        """Fresh ``MjData`` at the initial state, with ``mj_forward`` applied."""
+        data = mujoco.MjData(self.model)
+        data.qpos[:] = self.initial_qpos()
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Reset ``data`` to the initial state (zero velocity, ctrl, time)."""
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[:] = self.initial_qpos()
+        mujoco.mj_forward(self.model, data)
+
+
+def build_scene(
+    robot: RobotConfig | None = None,
+    trolley: TrolleyConfig | None = None,
+    floor: FloorConfig | None = None,
+    n_trolleys: int = 0,
+    robot_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> Scene:
+    """Compose and compile the scene.
+
+    ``robot_pose`` = (x, y, yaw) of the base (yaw about +z, rad). Trolleys are placed in a
+    straight line behind the robot (along ``-x`` of its heading). Raises ``ValueError``
+    for ``n_trolleys`` outside [0, 10].
+    """
+    check_n_trolleys(n_trolleys)
+    robot = robot or RobotConfig()
+    trolley = trolley or TrolleyConfig()
+    floor = floor or FloorConfig()
+    pose = tuple(float(v) for v in robot_pose)
+    if len(pose) != 3:
+        raise ValueError(f"robot_pose must be (x, y, yaw), got {robot_pose}")
+
+    spec = load_robot_spec(robot)
+    spec.modelname = "atcr_scene"
+    set_robot_pose(spec, *pose)
+    geo = robot_geometry(spec)
+    layout = add_floor(spec, floor)
+    hitch_x = float(spec.site("hitch").pos[0])
+    trolley_bodies, tendon_names = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x)
+    spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
+    spec.visual.global_.offheight = max(spec.visual.global_.offheight, 720)
+    model = spec.compile()
+
+    def gid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+    patch_tiles = [i for i, k in enumerate(layout.patch_index) if k >= 0]
+    base_jnt = model.body("base").jntadr[0]
+    wheel_j = tuple(model.joint(j).id for j in WHEEL_JOINTS)
+    tb_ids = tuple(model.body(b).id for b in trolley_bodies)
+    t_jnt = [int(model.body_jntadr[b]) for b in tb_ids]
+    info = SceneInfo(
+        base_body_id=model.body("base").id,
+        base_qpos_adr=int(model.jnt_qposadr[base_jnt]),
+        base_dof_adr=int(model.jnt_dofadr[base_jnt]),
+        wheel_actuator_ids=tuple(model.actuator(a).id for a in WHEEL_ACTUATORS),
+        wheel_joint_ids=wheel_j,
+        wheel_dof_adrs=tuple(int(model.jnt_dofadr[j]) for j in wheel_j),
+        wheel_qpos_adrs=tuple(int(model.jnt_qposadr[j]) for j in wheel_j),
+        wheel_geom_ids=tuple(gid(g) for g in WHEEL_GEOMS),
+        sensor_adr={s: int(model.sensor(s).adr[0]) for s in SENSORS},
+        sensor_dim={s: int(model.sensor(s).dim[0]) for s in SENSORS},
+        floor_geom_ids=tuple(gid(n) for n in layout.names),
+        floor_mu=layout.mu,
+        patch_geom_ids=tuple(gid(layout.names[i]) for i in patch_tiles),
+        patch_mu=tuple(layout.mu[i] for i in patch_tiles),
+        patch_index=tuple(layout.patch_index[i] for i in patch_tiles),
+        trolley_body_ids=tb_ids,
+        trolley_qpos_adrs=tuple(int(model.jnt_qposadr[j]) for j in t_jnt),
+        trolley_dof_adrs=tuple(int(model.jnt_dofadr[j]) for j in t_jnt),
+        caster_geom_ids=tuple(
+            gid(f"trolley{k}_caster_{c}_geom") for k in range(1, n_trolleys + 1) for c in CASTERS
+        ),
+        tendon_ids=tuple(model.tendon(t).id for t in tendon_names),
+        tendon_lengths=tuple(
+            float(model.tendon_range[model.tendon(t).id, 1]) for t in tendon_names
+        ),
+        hitch_site_id=model.site("hitch").id,
+        wheel_radius=geo["wheel_radius"],
+        half_track=geo["half_track"],
+        wheelbase=geo["wheelbase"],
+        n_trolleys=n_trolleys,
+        robot_pose=pose,
+    )
+    return Scene(spec=spec, model=model, info=info)
