@@ -26,6 +26,9 @@ from .control.eso import ESOConfig
 from .control.funnel import FunnelConfig
 from .control.ppc import PPCConfig
 from .errors import ConfigError
+from .world.floor import FloorConfig
+from .world.robot import RobotConfig
+from .world.trolleys import TrolleyConfig
 
 ENGINES = ("kinematic", "mujoco")
 CONTROLLERS = ("ppc", "smc", "pid")
@@ -94,6 +97,11 @@ class ScenarioConfig:
     pid: PIDConfig = field(default_factory=PIDConfig)
     asmdob: ASMDOBConfig = field(default_factory=ASMDOBConfig)
     eso: ESOConfig = field(default_factory=ESOConfig)
+    # physics (``--engine mujoco``)
+    trolleys: int = field(default=0, metadata={"help": "number of towed trolleys, 0..10"})
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    trolley: TrolleyConfig = field(default_factory=TrolleyConfig)
+    floor: FloorConfig = field(default_factory=FloorConfig)
 
     @property
     def h(self) -> float:

@@ -51,7 +51,7 @@ class ASMDOBConfig:
     kd: float = field(default=1.0, metadata={"help": "k_d >= max |d_v| (switching gain)"})
     lambda0: float = field(default=0.02, metadata={"help": "lambda0 > 0, filter time constant s"})
     lambda1: float = field(default=5.0, metadata={"help": "lambda1 > 0, s = sigma_dot + l1 sigma"})
-    lambda2: float = field(default=50.0, metadata={"help": "lambda2 > 0, estimate rate 1/s"})
+    lambda2: float = field(default=200.0, metadata={"help": "lambda2 > 0, estimate rate 1/s"})
     ks: float = field(default=0.1, metadata={"help": "k_s >= 0, robust gain on sgn(s)"})
     lambda3: float = field(default=10.0, metadata={"help": "lambda3 > 0, beta_hat leakage"})
     delta: float = field(default=0.0, metadata={"help": "boundary layer of sgn (0 = exact)"})

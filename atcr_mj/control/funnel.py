@@ -77,14 +77,18 @@ class Funnel:
         self.eps = np.asarray(cfg.eps, dtype=float)
         self.r_max = float(cfg.r_max)
 
+    def _decay(self, t: float) -> Array:
+        """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``)."""
+        return np.exp(-self.k * max(float(t), 0.0))
+
     def rho(self, t: float) -> Array:
-        return (self.rho0 - self.rho_inf) * np.exp(-self.k * t) + self.rho_inf
+        return (self.rho0 - self.rho_inf) * self._decay(t) + self.rho_inf
 
     def rho_dot(self, t: float) -> Array:
-        return -self.k * (self.rho0 - self.rho_inf) * np.exp(-self.k * t)
+        return -self.k * (self.rho0 - self.rho_inf) * self._decay(t)
 
     def rho_ddot(self, t: float) -> Array:
-        return self.k**2 * (self.rho0 - self.rho_inf) * np.exp(-self.k * t)
+        return self.k**2 * (self.rho0 - self.rho_inf) * self._decay(t)
 
     def bound(self, t: float) -> Array:
         """The constraint ``ε_i ρ_i(t)``, shape (3,)."""

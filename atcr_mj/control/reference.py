@@ -115,7 +115,8 @@ class WaypointPath:
     The geometry is a natural cubic spline in the chord-length parameter; it is sampled
     densely to build the arc-length table ``s(u)``. The time law ``s(t)`` is a trapezoid
     (``accel``, ``speed``) computed on the arc length, with the cruise speed limited to
-    ``√(lat_accel / κ(s))`` in curves when ``lat_accel > 0``. ``sample(t)`` returns
+    ``√(lat_accel / κ(s))`` in curves when ``lat_accel > 0``; between table points (5 mm)
+    the acceleration is constant, so ``s(t)`` is exactly piecewise quadratic. ``sample(t)`` returns
     ``p(s(t))``, ``p' ṡ`` and ``p'' ṡ² + p' s̈`` (derivatives with respect to arc length).
     The robot is at rest at both ends.
     """
@@ -126,7 +127,6 @@ class WaypointPath:
         speed: float = 0.5,
         accel: float = 0.5,
         lat_accel: float = 0.0,
-        dt_table: float = 0.01,
     ) -> None:
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
@@ -162,13 +162,11 @@ class WaypointPath:
         # time along s: dt = ds / v_mean (v_mean > 0 except at the very ends)
         vm = 0.5 * (vs[1:] + vs[:-1])
         t = np.concatenate([[0.0], np.cumsum(ds / np.maximum(vm, 1e-6))])
-        # resample s(t) on a uniform time grid; ṡ, s̈ by differentiation of the table
+        # time law: v² is linear in s on each table interval, i.e. constant acceleration
+        # a_k = (v_{k+1}² − v_k²) / (2 Δs_k), so s(t) is exactly quadratic per interval
         self.duration = float(t[-1])
-        tg = np.arange(0.0, self.duration + dt_table, dt_table)
-        sg = np.interp(tg, t, s)
-        self._tg, self._sg = tg, sg
-        self._sd = np.gradient(sg, tg)
-        self._sdd = np.gradient(self._sd, tg)
+        self._t_tab, self._v_tab = t, vs
+        self._a_tab = np.diff(vs**2) / (2 * ds)
 
     def _eval(self, uq: Array) -> tuple[Array, Array, Array]:
         """Spline value and first two derivatives in the chord parameter."""
@@ -184,9 +182,13 @@ class WaypointPath:
 
     def sample(self, t: Array | float) -> RefSample:
         t = np.clip(_as_t(t), 0.0, self.duration)
-        s = np.interp(t, self._tg, self._sg)
-        sd = np.interp(t, self._tg, self._sd)
-        sdd = np.interp(t, self._tg, self._sdd)
+        k = np.clip(np.searchsorted(self._t_tab, t, side="right") - 1, 0, len(self._a_tab) - 1)
+        tau = t - self._t_tab[k]
+        sdd = self._a_tab[k]
+        sd = self._v_tab[k] + sdd * tau
+        s = np.minimum(self._s[k] + self._v_tab[k] * tau + 0.5 * sdd * tau**2, self.length)
+        if np.any(t >= self.duration):
+            sd, sdd = np.where(t >= self.duration, 0.0, sd), np.where(t >= self.duration, 0, sdd)
         uq = np.interp(s, self._s, self._ud)
         p, p_u, p_uu = self._eval(uq)
         n2 = np.sum(p_u**2, axis=1, keepdims=True)

@@ -31,7 +31,7 @@ FLOOR_TORSION = (0.005, 0.0001)  # torsional/rolling friction (unused at condim 
 Rect = tuple[float, float, float, float, float]
 
 
-@dataclass(frozen=True)
+@dataclass
 class FloorConfig:
     """Floor friction layout."""
 

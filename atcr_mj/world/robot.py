@@ -34,7 +34,7 @@ SENSORS: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass
 class RobotConfig:
     """Robot parameters applied to the MjSpec before compiling (defaults = atcr.xml)."""
 

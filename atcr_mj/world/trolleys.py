@@ -37,7 +37,7 @@ GRAVITY = 9.81
 MAX_TROLLEYS = 10
 
 
-@dataclass(frozen=True)
+@dataclass
 class TrolleyConfig:
     """Trolley and tow-rope parameters applied to the MjSpec before compiling."""
 

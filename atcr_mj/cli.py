@@ -1,0 +1,108 @@
+"""``atcr-mj``: the command-line front end. Thin: it parses, then calls the Python API.
+
+Exit codes: 0 success (also ``funnel_violated`` unless ``--strict``), 1 ``funnel_violated``
+with ``--strict``, 2 bad input (one line on stderr, nothing written), 3 ``diverged``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import scenarios
+from .config import CONTROLLERS, ENGINES, OBSERVERS, apply_override, help_config, parse_set
+from .config import validate as validate_config
+from .errors import ConfigError
+
+EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+RENDERS = Path("renders")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
+        sys.stderr.write(f"atcr-mj: error: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _common(p: argparse.ArgumentParser, single: bool) -> None:
+    p.add_argument("scenario", help="scenario name (see `atcr-mj list`)")
+    p.add_argument("--engine", help=f"one of {', '.join(ENGINES)} (default: the scenario's)")
+    if single:
+        p.add_argument("--controller", help=f"one of {', '.join(CONTROLLERS)}")
+        p.add_argument("--observer", help=f"one of {', '.join(OBSERVERS)}")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key (dotted; repeatable); see --help-config")
+    p.add_argument("--seed", type=int, help="seed of all noise and random disturbances")
+    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/...)")
+    p.add_argument("--no-render", action="store_true", help="skip figures and video")
+    p.add_argument("--strict", action="store_true", help="exit 1 when the funnel is violated")
+    p.add_argument("--help-config", action="store_true",
+                   help="list every config key with type, default and meaning, then exit")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="atcr-mj", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    sub.add_parser("list", help="list the scenarios")
+    _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
+    _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
+    return p
+
+
+def resolve(args: argparse.Namespace):
+    """Scenario + CLI options + ``--set`` → a validated config (raises ConfigError)."""
+    cfg = scenarios.get(args.scenario)
+    for name in ("engine", "controller", "observer", "seed"):
+        val = getattr(args, name, None)
+        if val is not None:
+            setattr(cfg, name, val)
+    for key, text in parse_set(args.set):
+        apply_override(cfg, key, text)
+    return validate_config(cfg)
+
+
+def _exit_code(statuses: list[str], strict: bool) -> int:
+    if "diverged" in statuses:
+        return EXIT_DIVERGED
+    if strict and "funnel_violated" in statuses:
+        return EXIT_VIOLATED
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.cmd == "list":
+            for name, fn in sorted(scenarios.REGISTRY.items()):
+                print(f"{name:18s} {fn().description}")
+            return EXIT_OK
+        cfg = resolve(args)
+        if args.help_config:
+            print(help_config(cfg))
+            return EXIT_OK
+        progress = sys.stderr.isatty()
+        if args.cmd == "run":
+            from .run import run
+
+            out = args.out or RENDERS / cfg.name / f"{cfg.engine}-{cfg.controller}-{cfg.observer}"
+            res = run(cfg, out, render=not args.no_render, progress=progress)
+            m = res.metrics
+            print(f"{cfg.name} [{cfg.engine} {cfg.controller}+{cfg.observer}] status={m['status']}"
+                  f" rms x={m['error']['x']['rms']:.4f} y={m['error']['y']['rms']:.4f}"
+                  f" ss_max={m['steady_state']['max_abs_xy']} -> {out}")
+            return _exit_code([m["status"]], args.strict)
+        from .compare import compare
+
+        out = args.out or RENDERS / cfg.name / f"compare-{cfg.engine}"
+        results = compare(cfg, out, render=not args.no_render, progress=progress)
+        print((out / "table.md").read_text())
+        print(f"-> {out}")
+        return _exit_code([r.metrics["status"] for r in results.values()], args.strict)
+    except ConfigError as exc:
+        sys.stderr.write(f"atcr-mj: error: {exc}\n")
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""The paper's comparison (Sec. IV, Table 1): PPC+ASMDOB, PPC+ESO, SMC and PID on one scenario.
+
+Each method is a normal run (its own folder with metrics.json and trace.npz); the comparison
+adds ``table.md`` / ``table.csv`` in Table 1's layout (absolute error RMS/MAX/MEAN on x and y)
+with the paper's published rows beside the measured ones, ``compare.json`` and the figures.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+from pathlib import Path
+
+from .config import ScenarioConfig, validate
+from .run import RunResult, run, write_json
+from .trace import atomic_write
+
+METHODS: tuple[tuple[str, str, str], ...] = (
+    ("PPC+ASMDOB", "ppc", "asmdob"),
+    ("PPC+ESO", "ppc", "eso"),
+    ("SMC", "smc", "none"),
+    ("PID", "pid", "none"),
+)
+
+PAPER_TABLE1: dict[str, tuple[float, float, float, float, float, float]] = {
+    "PPC": (0.2236, 0.4505, 0.1371, 0.6338, 1.200, 0.3812),
+    "SMC": (0.2520, 0.5170, 0.1612, 0.6368, 1.200, 0.3953),
+    "PID": (0.2383, 0.4522, 0.1552, 0.6683, 1.200, 0.4285),
+}
+COLUMNS = ("x RMS", "x MAX", "x MEAN", "y RMS", "y MAX", "y MEAN")
+
+
+def method_configs(cfg: ScenarioConfig) -> list[tuple[str, ScenarioConfig]]:
+    """One validated config per method (all validated before anything runs or is written)."""
+    out = []
+    for label, ctrl, obs in METHODS:
+        c = copy.deepcopy(cfg)
+        c.controller, c.observer = ctrl, obs
+        out.append((label, validate(c)))
+    return out
+
+
+def table_rows(results: dict[str, RunResult], with_paper: bool) -> list[list]:
+    rows = []
+    for label, res in results.items():
+        e = res.metrics["error"]
+        rows.append([f"{label} (measured)"] + [e[a][s] for a in "xy" for s in ("rms", "max",
+                                                                              "mean")])
+    if with_paper:
+        for label, vals in PAPER_TABLE1.items():
+            rows.append([f"{label} (paper)", *vals])
+    return rows
+
+
+def table_markdown(rows: list[list]) -> str:
+    head = "| Method | " + " | ".join(COLUMNS) + " |\n|---|" + "---|" * len(COLUMNS) + "\n"
+    return head + "".join(
+        "| " + " | ".join([r[0]] + [f"{v:.4f}" for v in r[1:]]) + " |\n" for r in rows
+    )
+
+
+def table_csv(rows: list[list]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["method", *COLUMNS])
+    for r in rows:
+        w.writerow([r[0]] + [f"{v:.6g}" for v in r[1:]])
+    return buf.getvalue()
+
+
+def compare(
+    cfg: ScenarioConfig, out_dir: Path | None, render: bool = True, progress: bool = False
+) -> dict[str, RunResult]:
+    """Run the four methods of Table 1 on ``cfg`` and write the comparison to ``out_dir``."""
+    configs = method_configs(cfg)
+    results: dict[str, RunResult] = {}
+    for label, c in configs:
+        sub = out_dir / label.lower().replace("+", "-") if out_dir else None
+        results[label] = run(c, sub, render=render, progress=progress)
+    if out_dir is None:
+        return results
+    rows = table_rows(results, with_paper=cfg.name == "paper_circle")
+    md = table_markdown(rows)
+    atomic_write(out_dir / "table.md", lambda f: f.write(md.encode()))
+    atomic_write(out_dir / "table.csv", lambda f: f.write(table_csv(rows).encode()))
+    summary = {label: {k: v for k, v in r.metrics.items() if k != "config"}
+               for label, r in results.items()}
+    write_json(out_dir / "compare.json", {"scenario": cfg.name, "engine": cfg.engine,
+                                          "methods": summary})
+    if render:
+        from .render import plots, report
+
+        figs = plots.compare_figures({k: (r.trace, r.config) for k, r in results.items()},
+                                     out_dir)
+        report.write_compare_report(out_dir, md, [r.metrics for r in results.values()], figs)
+    return results

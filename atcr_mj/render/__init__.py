@@ -1,0 +1,1 @@
+"""Figures (PNG) and Markdown reports of runs and comparisons."""

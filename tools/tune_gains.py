@@ -1,0 +1,61 @@
+"""How the default gains were chosen: a small grid per method on the held-out scenario
+``tune_lemniscate`` (never on ``paper_circle``). Prints one line per candidate.
+
+    python tools/tune_gains.py ppc|pid|smc|asmdob|eso [key=value ...]
+
+Extra ``key=value`` arguments pin an axis (or a gain) for every candidate.
+
+The score is the RMS of the planar error over the run plus the steady-state max error
+(from 5 s); candidates that leave the funnel are marked.
+"""
+
+from __future__ import annotations
+
+import itertools
+import sys
+
+import numpy as np
+
+from atcr_mj import scenarios
+from atcr_mj.config import apply_override
+from atcr_mj.run import run
+
+GRIDS = {
+    "ppc": ("ppc", "asmdob", {"ppc.k1": [2, 5, 10], "ppc.k1_theta": [0, 10, 20],
+                               "ppc.eta_floor": [1e-3, 0.05], "ppc.phi_dot": ["analytic", "filter"]}),
+    "pid": ("pid", "none", {"pid.kp": [2, 4, 8, 16], "pid.ki": [1, 4, 8, 16],
+                             "pid.kp_theta": [2, 10, 20]}),
+    "smc": ("smc", "none", {"smc.k": [2, 4, 8, 16], "smc.K": [0.1, 0.3, 0.6],
+                             "smc.lam": [0, 1, 2]}),
+    "asmdob": ("ppc", "asmdob", {"asmdob.lambda0": [0.01, 0.02, 0.05],
+                                  "asmdob.lambda2": [50, 200], "asmdob.kd": [0.8, 1.2]}),
+    "eso": ("ppc", "eso", {"eso.omega_o": [10, 20, 50, 100, 200]}),
+}
+
+
+def main(which: str, fixed: list[str]) -> None:
+    ctrl, obs, grid = GRIDS[which]
+    for kv in fixed:  # e.g. ppc.k1=5 to split a grid over processes
+        k, v = kv.split("=", 1)
+        grid = {**grid, k: [v]}
+    keys = list(grid)
+    for values in itertools.product(*grid.values()):
+        cfg = scenarios.get("tune_lemniscate")
+        cfg.controller, cfg.observer = ctrl, obs
+        for k, v in zip(keys, values):
+            apply_override(cfg, k, str(v))
+        m = run(cfg).metrics
+        rms = float(np.hypot(m["error"]["x"]["rms"], m["error"]["y"]["rms"]))
+        ss = m["steady_state"]["max_abs_xy"]
+        est = m["estimation"]["rmse"]
+        print(
+            " ".join(f"{k}={v}" for k, v in zip(keys, values)),
+            f"rms_xy={rms:.4f} ss={ss:.4f} score={rms + ss:.4f} funnel={m['funnel']['held']}",
+            f"est=({est['x']:.4f},{est['y']:.4f},{est['theta']:.4f})",
+            f"settle={m['estimation']['settle_s']}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2:])
