@@ -24,6 +24,7 @@ from .control.baselines import PIDConfig, SMCConfig
 from .control.disturbance import DisturbanceConfig
 from .control.eso import ESOConfig
 from .control.funnel import FunnelConfig
+from .control.mapper import MapperConfig
 from .control.ppc import PPCConfig
 from .errors import ConfigError
 from .world.floor import FloorConfig
@@ -35,6 +36,15 @@ CONTROLLERS = ("ppc", "smc", "pid")
 OBSERVERS = ("asmdob", "eso", "none")
 REFERENCES = ("circle", "lemniscate", "waypoints")
 DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2}
+
+
+@dataclass
+class SensorConfig:
+    """Measurement model of the physics engine."""
+
+    noise_pos: float = field(default=0.0, metadata={"help": "position noise std (m)"})
+    noise_yaw: float = field(default=0.0, metadata={"help": "heading noise std (rad)"})
+    latency: int = field(default=0, metadata={"help": "measurement latency (control ticks)"})
 
 
 @dataclass
@@ -102,6 +112,8 @@ class ScenarioConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     trolley: TrolleyConfig = field(default_factory=TrolleyConfig)
     floor: FloorConfig = field(default_factory=FloorConfig)
+    mapper: MapperConfig = field(default_factory=MapperConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
 
     @property
     def h(self) -> float:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from .config import ScenarioConfig
 from .errors import ConfigError
 
@@ -50,6 +52,80 @@ def tune_lemniscate() -> ScenarioConfig:
     cfg.disturbance.step_value = (0.15, -0.1, 0.0)
     cfg.funnel.rho0 = (1.5, 1.5, 1.0)
     return cfg
+
+
+# ----------------------------------------------------------------------------- physics
+
+PHYSICS_GAINS: dict[str, str] = {
+    # The 1 kHz kinematic gains of the defaults are too fast for a 100 Hz loop closed through
+    # wheel servos, skid and a towed load (period-2 oscillation of ω). This set was chosen on
+    # ``tune_physics`` (tools/tune_gains.py physics), never on the acceptance scenarios.
+    "ppc.k1": "1.0",
+    "ppc.k1_theta": "4.0",
+    "ppc.delta": "0.02",
+    "mapper.wheel_accel_max": "100",
+    "asmdob.lambda2": "10",
+    "asmdob.lambda0": "0.05",
+    "asmdob.kd": "0.5",
+    "asmdob.delta": "0.02",
+    "eso.omega_o": "20",
+    "pid.kp": "2.0",
+    "pid.ki": "1.0",
+    "pid.kp_theta": "4.0",
+    "smc.k": "2.0",
+    "smc.delta": "0.02",
+}
+
+
+def use_physics(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Switch a config to the MuJoCo engine with the 100 Hz gain set above."""
+    from .config import apply_override
+
+    cfg.engine = "mujoco"
+    cfg.disturbance.paper = False  # the plant makes its own disturbance
+    for k, v in PHYSICS_GAINS.items():
+        apply_override(cfg, k, v)
+    return cfg
+
+
+def _on_path(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Start on the reference at rest, facing along it, with a funnel for small errors."""
+    from .factory import make_reference
+
+    s = make_reference(cfg).sample(0.0)
+    cfg.initial.x, cfg.initial.y = float(s.p[0, 0]), float(s.p[0, 1])
+    v = s.v[0] if np.linalg.norm(s.v[0]) > 1e-9 else make_reference(cfg).sample(0.5).v[0]
+    cfg.initial.theta = float(np.arctan2(v[1], v[0]))
+    cfg.funnel.rho0 = (0.3, 0.3, 0.8)
+    cfg.funnel.rho_inf = (0.05, 0.05, 0.3)
+    cfg.funnel.k_rho = (1.0, 1.0, 1.0)
+    cfg.steady_from = 8.0
+    return cfg
+
+
+@scenario
+def tune_physics() -> ScenarioConfig:
+    """Held-out physics tuning: figure-eight at 0.5 m/s, μ = 0.6, 2 trolleys."""
+    cfg = ScenarioConfig(name="tune_physics", description="Held-out physics gain tuning: "
+                         "lemniscate 0.5 m/s, floor mu 0.6, 2 trolleys", duration=20.0)
+    cfg.reference.kind = "lemniscate"
+    cfg.reference.size = 2.5
+    cfg.reference.speed = 0.5
+    cfg.trolleys = 2
+    cfg.floor.mu = 0.6
+    return _on_path(use_physics(cfg))
+
+
+@scenario
+def tow_circle() -> ScenarioConfig:
+    """R = 3 m at 0.6 m/s towing 3 trolleys on a dry floor."""
+    cfg = ScenarioConfig(name="tow_circle", description="Circle R = 3 m at 0.6 m/s with 3 "
+                         "trolleys, floor mu 0.8", duration=40.0)
+    cfg.reference.radius = 3.0
+    cfg.reference.speed = 0.6
+    cfg.trolleys = 3
+    cfg.floor.mu = 0.8
+    return _on_path(use_physics(cfg))
 
 
 def get(name: str) -> ScenarioConfig:

@@ -130,3 +130,14 @@ def test_frame_times_and_nearest_tick(video_mod) -> None:
         video_mod.VideoConfig(width=321).validate()
     with pytest.raises(ValueError):
         video_mod.VideoConfig(camera="side").validate()
+
+
+def test_frame_generator_and_scene_choice(video_mod) -> None:
+    from atcr_mj.config import ScenarioConfig
+
+    cfg = ScenarioConfig(engine="mujoco", trolleys=2)  # no qpos recorded -> robot only
+    video = video_mod.VideoConfig(width=W, height=H)
+    frames = list(video_mod.render_frames(circle(K=6), cfg, video))
+    assert len(frames) == 6 and all(f.shape == (H, W, 3) for f in frames)
+    with video_mod.TraceRenderer(circle(K=6), cfg, video) as r:
+        assert r.info.n_trolleys == 0

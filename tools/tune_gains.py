@@ -30,7 +30,16 @@ GRIDS = {
     "asmdob": ("ppc", "asmdob", {"asmdob.lambda0": [0.01, 0.02, 0.05],
                                   "asmdob.lambda2": [50, 200], "asmdob.kd": [0.8, 1.2]}),
     "eso": ("ppc", "eso", {"eso.omega_o": [10, 20, 50, 100, 200]}),
+    # heading gain with both observers (the heading funnel needs authority k1_theta·ε·ρ∞
+    # above the φ̇ error that the estimate error d̃ causes, about k1·|d̃|/v)
+    "heading": ("ppc", "asmdob", {"observer": ["asmdob", "eso"],
+                                   "ppc.k1_theta": [20, 50, 100]}),
+    # physics (100 Hz, MuJoCo) on tune_physics
+    "physics": ("ppc", "asmdob", {"ppc.k1": [1, 2, 4], "ppc.k1_theta": [2, 4, 8],
+                                   "asmdob.lambda2": [10, 30, 100],
+                                   "mapper.wheel_accel_max": [40, 100]}),
 }
+SCENARIO = {"physics": "tune_physics"}
 
 
 def main(which: str, fixed: list[str]) -> None:
@@ -40,7 +49,7 @@ def main(which: str, fixed: list[str]) -> None:
         grid = {**grid, k: [v]}
     keys = list(grid)
     for values in itertools.product(*grid.values()):
-        cfg = scenarios.get("tune_lemniscate")
+        cfg = scenarios.get(SCENARIO.get(which, "tune_lemniscate"))
         cfg.controller, cfg.observer = ctrl, obs
         for k, v in zip(keys, values):
             apply_override(cfg, k, str(v))

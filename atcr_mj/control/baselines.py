@@ -37,10 +37,10 @@ Array = np.ndarray
 
 @dataclass
 class PIDConfig:
-    kp: float = field(default=2.0, metadata={"help": "proportional gain (x, y)"})
-    ki: float = field(default=1.0, metadata={"help": "integral gain (x, y)"})
+    kp: float = field(default=4.0, metadata={"help": "proportional gain (x, y)"})
+    ki: float = field(default=16.0, metadata={"help": "integral gain (x, y)"})
     kd: float = field(default=0.0, metadata={"help": "derivative gain (x, y)"})
-    kp_theta: float = field(default=2.0, metadata={"help": "proportional gain (heading)"})
+    kp_theta: float = field(default=20.0, metadata={"help": "proportional gain (heading)"})
     ki_theta: float = field(default=1.0, metadata={"help": "integral gain (heading)"})
     kd_theta: float = field(default=0.0, metadata={"help": "derivative gain (heading)"})
     tau_d: float = field(default=0.02, metadata={"help": "derivative filter time constant (s)"})
@@ -51,9 +51,9 @@ class PIDConfig:
 
 @dataclass
 class SMCConfig:
-    lam: float = field(default=1.0, metadata={"help": "lambda, integral weight of the surface"})
-    k: float = field(default=2.0, metadata={"help": "linear reaching gain"})
-    K: float = field(default=0.6, metadata={"help": "switching gain (x, y) >= disturbance bound"})
+    lam: float = field(default=2.0, metadata={"help": "lambda, integral weight of the surface"})
+    k: float = field(default=8.0, metadata={"help": "linear reaching gain"})
+    K: float = field(default=0.3, metadata={"help": "switching gain (x, y) >= disturbance bound"})
     K_theta: float = field(default=0.2, metadata={"help": "switching gain (heading)"})
     delta: float = field(default=0.0, metadata={"help": "boundary layer of sgn (0 = exact)"})
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})

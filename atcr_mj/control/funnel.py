@@ -16,9 +16,13 @@ Useful identities used by the controller: ``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)`
 ``−Λ_i⁻¹ φ_i = ρ̇_i e_i / ρ_i``.
 
 Funnel exit (paper notes, item 7). ``η`` is undefined for ``|r_i| ≥ 1``. The policy here,
-``saturate``: ``r_i`` is clipped to ``±r_max`` (default 0.999) before ``η``, ``Λ`` and ``Φ`` are
+``saturate``: ``r_i`` is clipped to ``±r_max`` (default 0.95) before ``η``, ``Λ`` and ``Φ`` are
 formed, so every output stays finite; the step is flagged in ``violated`` and counted by the
-metrics. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the funnel's centre line, 0 on its
+metrics. Why not ``r_max → 1``: the paper's laws premultiply by ``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)``,
+so their corrective term ``Λ_i⁻¹ k1 η_i = ε_i ρ_i k1 (1 − r_i²) artanh r_i`` *vanishes* at the
+boundary (it peaks at ``r ≈ 0.65``). Clipping at 0.999 leaves almost no authority to come
+back after an exit; at 0.95 the correction stays at about 30 % of its peak. Inside
+``|r| < r_max`` the transform is exact. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the funnel's centre line, 0 on its
 boundary and negative outside.
 """
 
@@ -48,7 +52,7 @@ class FunnelConfig:
         default=(1.0, 1.0, 1.0), metadata={"help": "epsilon_i in (0, 1]"}
     )
     r_max: float = field(
-        default=0.999, metadata={"help": "exit policy: |e/(eps rho)| is clipped to r_max"}
+        default=0.95, metadata={"help": "exit policy: |e/(eps rho)| is clipped to r_max"}
     )
 
 

@@ -52,7 +52,7 @@ class PPCConfig:
     p: float = field(default=0.5, metadata={"help": "p in (0, 1)"})
     k3: float = field(default=0.05, metadata={"help": "k3 > 0, switching gain (x, y)"})
     k3_theta: float = field(default=0.05, metadata={"help": "k3' > 0, switching gain (theta)"})
-    k1_theta: float = field(default=20.0, metadata={"help": "heading k1 (0 = same as k1)"})
+    k1_theta: float = field(default=100.0, metadata={"help": "heading k1 (0 = same as k1)"})
     k2_theta: float = field(default=0.0, metadata={"help": "heading k2 (0 = same as k2)"})
     delta: float = field(default=0.0, metadata={"help": "boundary layer of sgn (0 = exact)"})
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})

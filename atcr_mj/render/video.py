@@ -50,6 +50,7 @@ __all__ = [
     "measure_render_fps",
     "mu_color",
     "render_frame",
+    "render_frames",
     "render_video",
 ]
 
@@ -361,9 +362,9 @@ class TraceRenderer:
         if self.qpos is not None and self.qpos.shape[1] != model.nq:
             raise ValueError(f"trace qpos has {self.qpos.shape[1]} columns but the scene has "
                              f"nq={model.nq}; render with the run's scenario config")
-        q = model.vis.quality
-        q.shadowsize = int(video.shadow_size) if video.shadows else 0
-        q.offsamples = max(int(video.multisample), 0)
+        qual = model.vis.quality
+        qual.shadowsize = int(video.shadow_size) if video.shadows else 0
+        qual.offsamples = max(int(video.multisample), 0)
         gl = model.vis.global_
         gl.offwidth = max(int(gl.offwidth), video.width)
         gl.offheight = max(int(gl.offheight), video.height)
@@ -553,11 +554,13 @@ class TraceRenderer:
             self._track.azimuth = math.degrees(th)
         H, W = v.height, v.width
         img = np.empty(v.frame_shape, dtype=np.uint8)
-        views = {"track": [self._track], "top": [self._top], "both": [self._track, self._top]}
-        for i, cam in enumerate(views[v.camera]):
+        if v.camera == "both":
             buf = np.empty((H, W, 3), dtype=np.uint8)
-            self._render_view(cam, k, overlays, buf)
-            img[:, i * W : (i + 1) * W] = buf
+            for i, cam in enumerate((self._track, self._top)):
+                self._render_view(cam, k, overlays, buf)
+                img[:, i * W : (i + 1) * W] = buf
+        else:
+            self._render_view(self._track if v.camera == "track" else self._top, k, overlays, img)
         if overlays and v.text:
             lines, colors = self._text(k)
             draw_text(img, lines, 4 * self._scale, 4 * self._scale, self._scale, colors)
@@ -591,6 +594,9 @@ def iter_frames(trace: Trace, cfg: Any = None, video: VideoConfig | None = None,
         yield from r.frames()
 
 
+render_frames = iter_frames
+
+
 def render_frame(trace: Trace, t: float, cfg: Any = None, video: VideoConfig | None = None,
                  overlays: bool | None = None, scene: Scene | None = None) -> np.ndarray:
     """One RGB frame at the recorded tick nearest ``t`` (with or without overlays)."""
@@ -611,7 +617,8 @@ def render_video(trace: Trace, cfg: Any, out_path: Path | str,
     """Render ``trace`` to an H.264 MP4 at ``out_path`` (atomic: temp ``.mp4``, then rename).
 
     Returns ``{"frames", "seconds" (video length), "render_fps" (frames per second of
-    scene update + render + overlays, encoding excluded), "wall_seconds", "path"}``.
+    scene update + render + overlays, encoding excluded), "wall_seconds", "trolleys_drawn",
+    "path"}``.
     Raises :class:`RenderUnavailable` without an OpenGL backend.
     """
     video = (video or VideoConfig()).validate()
@@ -624,6 +631,7 @@ def render_video(trace: Trace, cfg: Any, out_path: Path | str,
     render_s, n = 0.0, 0
     try:
         with TraceRenderer(trace, cfg, video, scene) as r:
+            n_trolleys = r.info.n_trolleys
             times = r.frame_times()
             if not len(times):
                 raise ValueError("no frames to render in the requested time window")
@@ -645,6 +653,7 @@ def render_video(trace: Trace, cfg: Any, out_path: Path | str,
         "seconds": n / video.fps,
         "render_fps": n / render_s if render_s > 0 else math.inf,
         "wall_seconds": time.perf_counter() - wall0,
+        "trolleys_drawn": n_trolleys,
         "path": str(out_path),
     }
 

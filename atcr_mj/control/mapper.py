@@ -1,0 +1,118 @@
+"""Wheel-velocity mapper: the kinematic command ``(v, ω)`` → four skid-steer wheel speeds.
+
+Skid-steer ICR model (Pentzer, Brennan & Reichard, JFR 2014) in its symmetric form: with
+track speeds ``V_l = r ω_l`` and ``V_r = r ω_r`` and the instantaneous centres of rotation
+of the two sides at ``y_ICRl = −y_ICRr = χ b / 2``::
+
+    v = (V_r + V_l) / 2,        ω = (V_r − V_l) / (χ b),
+
+so the inverse map is ``V_{l,r} = v ∓ ω χ b / 2``; front and rear wheels of a side share a
+speed. ``b`` is the geometric track and ``χ ≥ 1`` the *effective-track factor*: ``χ = 1`` is
+the ideal differential drive, real skid-steer robots need more (Clearpath Husky uses 1.875).
+``χ`` depends on the floor friction; :mod:`atcr_mj.calibrate` measures ``χ(μ)`` and stores a
+quadratic fit in ``models/calibration.json``, which the mapper uses by default.
+
+Limits that preserve the commanded curvature ``κ = ω / v``: the whole wheel-speed vector
+is scaled by one factor ``s ∈ [0, 1]``, the largest that keeps every wheel within
+``±wheel_speed_max`` and within ``±wheel_accel_max · h`` of its previous command. If no such
+``s`` exists (e.g. reversing a turn faster than the acceleration allows) each wheel is rate-
+limited on its own and the step is flagged ``curvature_kept = False``. The *applied* input
+``u_applied`` is the ``(v, ω)`` that the limited wheel speeds mean under the same model; the
+observers are given it, which keeps the disturbance estimate from winding up on saturation.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+Array = np.ndarray
+
+CALIBRATION_FILE = Path(__file__).resolve().parents[2] / "models" / "calibration.json"
+
+
+@dataclass
+class MapperConfig:
+    track_factor: float = field(
+        default=0.0,
+        metadata={"help": "effective-track factor chi; 0 = from the calibration, 1 = ideal"},
+    )
+    wheel_accel_max: float = field(
+        default=40.0, metadata={"help": "wheel acceleration limit (rad/s^2)"}
+    )
+    wheel_speed_max: float = field(
+        default=0.0, metadata={"help": "wheel speed limit (rad/s); 0 = the robot's limit"}
+    )
+
+
+def load_calibration(path: Path = CALIBRATION_FILE) -> dict | None:
+    """The stored ``χ(μ)`` calibration, or ``None`` if it was never run."""
+    if not path.exists():
+        return None
+    return json.loads(path.read_text())
+
+
+def chi_of_mu(mu: Array | float, calibration: dict | None) -> Array:
+    """``χ(μ)`` from the calibration's polynomial (clipped to its μ range), 1 without one."""
+    mu = np.asarray(mu, dtype=float)
+    if calibration is None:
+        return np.ones_like(mu)
+    lo, hi = calibration["mu_range"]
+    return np.maximum(np.polyval(calibration["chi_poly"], np.clip(mu, lo, hi)), 1.0)
+
+
+class WheelMapper:
+    """Batched ``(v, ω)`` → wheel speeds ``[fl, fr, rl, rr]`` with curvature-keeping limits."""
+
+    def __init__(self, radius: float, track: float, chi: Array | float, speed_max: float,
+                 accel_max: float, h: float) -> None:
+        self.r, self.b = float(radius), float(track)
+        self.chi = np.asarray(chi, dtype=float)
+        self.speed_max, self.accel_max, self.h = float(speed_max), float(accel_max), float(h)
+
+    def reset(self, n: int) -> None:
+        self.prev = np.zeros((n, 2))  # previous [left, right] wheel-speed command
+
+    def sides(self, u: Array) -> Array:
+        """Unlimited ``[ω_l, ω_r]`` wheel speeds (rad/s) for ``u = [v, ω]``."""
+        half = 0.5 * self.chi * self.b * u[:, 1]
+        return np.stack([u[:, 0] - half, u[:, 0] + half], axis=1) / self.r
+
+    def unicycle(self, sides: Array) -> Array:
+        """``(v, ω)`` that wheel speeds ``[ω_l, ω_r]`` mean under the same ICR model."""
+        V = sides * self.r
+        return np.stack([0.5 * (V[:, 0] + V[:, 1]), (V[:, 1] - V[:, 0]) / (self.chi * self.b)],
+                        axis=1)
+
+    def __call__(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        """Return ``wheel_cmd (N, 4)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``."""
+        w = self.sides(u)
+        dv = self.accel_max * self.h
+        # feasible scale interval per wheel: |s w| <= W and |s w - p| <= dv
+        lo = np.zeros(w.shape[0])
+        hi = np.ones(w.shape[0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for j in range(2):
+                wj, pj = w[:, j], self.prev[:, j]
+                nz = np.abs(wj) > 1e-12
+                a = np.where(nz, (pj - dv) / wj, -np.inf)
+                c = np.where(nz, (pj + dv) / wj, np.inf)
+                lo_j, hi_j = np.minimum(a, c), np.maximum(a, c)
+                # a zero wheel command is feasible iff the previous speed is within dv of 0
+                bad0 = ~nz & (np.abs(pj) > dv)
+                lo = np.maximum(lo, np.where(nz, lo_j, np.where(bad0, np.inf, -np.inf)))
+                hi = np.minimum(hi, np.where(nz, np.minimum(hi_j, self.speed_max /
+                                                            np.abs(wj)), np.inf))
+        kept = lo <= hi
+        s = np.where(kept, np.clip(hi, 0.0, 1.0), 1.0)
+        out = s[:, None] * w
+        # fallback: per-wheel rate limit and speed clip (curvature not preserved)
+        fb = np.clip(np.clip(w, self.prev - dv, self.prev + dv), -self.speed_max, self.speed_max)
+        out = np.where(kept[:, None], out, fb)
+        self.prev = out
+        limited = (s < 1.0 - 1e-12) | ~kept
+        wheel = np.stack([out[:, 0], out[:, 1], out[:, 0], out[:, 1]], axis=1)
+        return wheel, self.unicycle(out), limited, kept
