@@ -22,7 +22,8 @@ from atcr_mj.run import run
 
 GRIDS = {
     "ppc": ("ppc", "asmdob", {"ppc.k1": [2, 5, 10], "ppc.k1_theta": [0, 10, 20],
-                               "ppc.eta_floor": [1e-3, 0.05], "ppc.phi_dot": ["analytic", "filter"]}),
+                               "ppc.eta_floor": [1e-3, 0.05],
+                               "ppc.phi_dot": ["analytic", "filter"]}),
     "pid": ("pid", "none", {"pid.kp": [2, 4, 8, 16], "pid.ki": [1, 4, 8, 16],
                              "pid.kp_theta": [2, 10, 20]}),
     "smc": ("smc", "none", {"smc.k": [2, 4, 8, 16], "smc.K": [0.1, 0.3, 0.6],
@@ -51,14 +52,14 @@ def main(which: str, fixed: list[str]) -> None:
     for values in itertools.product(*grid.values()):
         cfg = scenarios.get(SCENARIO.get(which, "tune_lemniscate"))
         cfg.controller, cfg.observer = ctrl, obs
-        for k, v in zip(keys, values):
+        for k, v in zip(keys, values, strict=True):
             apply_override(cfg, k, str(v))
         m = run(cfg).metrics
         rms = float(np.hypot(m["error"]["x"]["rms"], m["error"]["y"]["rms"]))
         ss = m["steady_state"]["max_abs_xy"]
         est = m["estimation"]["rmse"]
         print(
-            " ".join(f"{k}={v}" for k, v in zip(keys, values)),
+            " ".join(f"{k}={v}" for k, v in zip(keys, values, strict=True)),
             f"rms_xy={rms:.4f} ss={ss:.4f} score={rms + ss:.4f} funnel={m['funnel']['held']}",
             f"est=({est['x']:.4f},{est['y']:.4f},{est['theta']:.4f})",
             f"settle={m['estimation']['settle_s']}",

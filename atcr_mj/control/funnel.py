@@ -22,8 +22,8 @@ metrics. Why not ``r_max → 1``: the paper's laws premultiply by ``Λ_i⁻¹ = 
 so their corrective term ``Λ_i⁻¹ k1 η_i = ε_i ρ_i k1 (1 − r_i²) artanh r_i`` *vanishes* at the
 boundary (it peaks at ``r ≈ 0.65``). Clipping at 0.999 leaves almost no authority to come
 back after an exit; at 0.95 the correction stays at about 30 % of its peak. Inside
-``|r| < r_max`` the transform is exact. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the funnel's centre line, 0 on its
-boundary and negative outside.
+``|r| < r_max`` the transform is exact. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the
+funnel's centre line, 0 on its boundary and negative outside.
 """
 
 from __future__ import annotations
