@@ -128,6 +128,85 @@ def tow_circle() -> ScenarioConfig:
     return _on_path(use_physics(cfg))
 
 
+def polyline_with_arcs(corners: list[tuple[float, float]], radius: float,
+                       step: float = 0.25) -> list[list[float]]:
+    """Dense waypoints along straight segments joined by circular fillets of ``radius``.
+
+    The cubic spline of :class:`~atcr_mj.control.reference.WaypointPath` through these
+    points follows the straights and arcs closely (no overshoot at the corners).
+    """
+    P = np.asarray(corners, dtype=float)
+    pts = [P[0]]
+    for i in range(1, len(P) - 1):
+        a, b, c = P[i - 1], P[i], P[i + 1]
+        u1, u2 = (b - a) / np.linalg.norm(b - a), (c - b) / np.linalg.norm(c - b)
+        turn = np.arctan2(u1[0] * u2[1] - u1[1] * u2[0], u1 @ u2)
+        d = radius * np.tan(abs(turn) / 2)
+        p_in, p_out = b - u1 * d, b + u2 * d
+        pts += list(np.linspace(pts[-1], p_in, max(2, int(np.linalg.norm(p_in - pts[-1]) /
+                                                         step)))[1:])
+        n = np.array([-u1[1], u1[0]]) * np.sign(turn)
+        centre = p_in + n * radius
+        a0 = np.arctan2(*(p_in - centre)[::-1])
+        k = max(3, int(abs(turn) * radius / step))
+        ang = a0 + np.sign(turn) * np.linspace(0, abs(turn), k)
+        pts += [centre + radius * np.array([np.cos(t), np.sin(t)]) for t in ang[1:]]
+    end = P[-1]
+    pts += list(np.linspace(pts[-1], end, max(2, int(np.linalg.norm(end - pts[-1]) / step)))[1:])
+    out = [pts[0]]
+    for p in pts[1:]:  # a fillet may end exactly where the next begins
+        if np.linalg.norm(p - out[-1]) > 1e-6:
+            out.append(p)
+    return [[float(x), float(y)] for x, y in out]
+
+
+@scenario
+def airport_route() -> ScenarioConfig:
+    """A concourse route with 3 trolleys: straights, two 90° turns, a U-turn, a wet patch."""
+    cfg = ScenarioConfig(name="airport_route", description="Concourse route: straights, 90 "
+                         "deg turns, a U-turn, wet patch mu 0.2 on dry 0.8, 3 trolleys, "
+                         "<= 1 m/s", duration=60.0)
+    cfg.reference.kind = "waypoints"
+    # 90° left, 90° left, then a U-turn (two 90° rights of radius 1.5 m), back east
+    cfg.reference.waypoints = polyline_with_arcs(
+        [(0, 0), (12, 0), (12, 7), (5, 7), (5, 10), (14, 10)], radius=1.5)
+    cfg.reference.speed = 1.0
+    cfg.reference.accel = 0.3
+    cfg.reference.lat_accel = 0.25
+    cfg.trolleys = 3
+    cfg.floor.mu = 0.8
+    cfg.floor.patches = [[4.0, -1.5, 7.5, 1.5, 0.2]]
+    return _on_path(use_physics(cfg))
+
+
+@scenario
+def friction_step() -> ScenarioConfig:
+    """Straight then a 90° turn; the floor friction drops from 0.8 to 0.2 mid-run."""
+    cfg = ScenarioConfig(name="friction_step", description="Straight and turn, floor mu "
+                         "0.8 -> 0.2 at t = 10 s, robot alone", duration=22.0)
+    cfg.reference.kind = "waypoints"
+    cfg.reference.waypoints = polyline_with_arcs([(0, 0), (8, 0), (8, 8)], radius=2.0)
+    cfg.reference.speed = 0.8
+    cfg.reference.accel = 0.3
+    cfg.reference.lat_accel = 0.3
+    cfg.floor.mu = 0.8
+    cfg.floor.mu_step_time = 10.0
+    cfg.floor.mu_step_value = 0.2
+    return _on_path(use_physics(cfg))
+
+
+@scenario
+def ice_stress() -> ScenarioConfig:
+    """μ = 0.05 with 10 trolleys on the tow circle: the guarantees are expected to fail."""
+    cfg = tow_circle()
+    cfg.name = "ice_stress"
+    cfg.description = "Ice: floor mu 0.05, 10 trolleys, circle R = 3 m at 0.6 m/s"
+    cfg.floor.mu = 0.05
+    cfg.trolleys = 10
+    cfg.duration = 30.0
+    return cfg
+
+
 def get(name: str) -> ScenarioConfig:
     if name not in REGISTRY:
         raise ConfigError("scenario", f"unknown scenario {name!r}; allowed: "

@@ -14,7 +14,8 @@ All three controllers (PPC, SMC, PID) have the paper's backstepping structure:
 * ``filter``: a first-order dirty derivative of the unwrapped ``φ`` with time constant
   ``τ``, discretised exactly: ``φ_f⁺ = φ + (φ_f − φ) e^{−h/τ}``, ``φ̇ = (φ − φ_f)/τ``.
 
-When ``‖m‖`` is below ``m_min`` the direction is undefined; ``φ`` is then held and ``φ̇ = 0``.
+When ``‖m‖`` is below ``m_min`` (2 cm/s) the direction is undefined (the robot is at rest at
+the end of a path, say); ``φ`` is then held and ``φ̇ = 0``.
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def model_error_rate(q: Array, u: Array, d_hat: Array, ref: RefSample) -> Array:
 class HeadingShaper:
     """``m, ṁ ↦ v, φ, φ̇`` (eq. (31) with a continuous ``φ`` and a documented ``φ̇``)."""
 
-    def __init__(self, h: float, mode: str = "analytic", tau: float = 0.02, m_min: float = 1e-6):
+    def __init__(self, h: float, mode: str = "analytic", tau: float = 0.02, m_min: float = 0.1):
         if mode not in PHI_DOT_MODES:
             raise ValueError(f"phi_dot must be one of {PHI_DOT_MODES}, got {mode!r}")
         self.h, self.mode, self.tau, self.m_min = h, mode, tau, m_min
