@@ -24,7 +24,7 @@ from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.scene import build_scene
 
-MUS = (0.1, 0.2, 0.3, 0.5, 0.65, 0.8, 1.0)
+MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 0.9)
 COMMANDS = ((0.3, 0.5), (0.3, 1.0), (0.6, 0.5), (0.6, 1.0), (0.2, 1.5))
 
 

@@ -8,6 +8,10 @@
   (``min 1 − |e_i|/(ε_i ρ_i)``).
 * ``estimation.rmse.{x,y,theta}`` — RMS of ``d̂ − d_true`` per channel; ``settle_s`` — the time
   after which ``max_i |d̂_i − d_true,i|`` stays below ``settle_tol`` (``null`` if never).
+* physics runs only: ``slip.longitudinal_mean`` (mean |slip ratio| over wheels and moving
+  ticks), ``slip.lateral_mean`` (mean |body side-slip velocity|, m/s), ``slip.yaw_rate_ratio``
+  (median of measured / applied yaw rate where |ω| > 0.1 rad/s), and ``saturation_fraction``
+  (share of ticks where the mapper limited the command or a wheel torque was at its limit).
 * ``status`` — ``diverged`` (the engine reported a fault), else ``funnel_violated``, else
   ``ok``.
 """
@@ -63,6 +67,17 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
         "settle_s": settle,
         "settle_tol": settle_tol,
     }
+    if "slip_long" in trace.data:
+        slip = trace["slip_long"][:, 0]
+        moving = np.abs(trace["wheel_speed"][:, 0]).max(axis=1) > 0.5
+        ratio = trace["yaw_rate_ratio"][:, 0]
+        ratio = ratio[np.isfinite(ratio)]
+        out["slip"] = {
+            "longitudinal_mean": float(np.abs(slip[moving]).mean()) if moving.any() else 0.0,
+            "lateral_mean": float(np.abs(trace["lateral_vel"][:, 0]).mean()),
+            "yaw_rate_ratio": float(np.median(ratio)) if ratio.size else None,
+        }
+        out["saturation_fraction"] = float(trace["saturated"][:, 0].mean())
     if trace.fault:
         status = "diverged"
     elif any_v.any():

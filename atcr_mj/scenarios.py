@@ -60,18 +60,18 @@ PHYSICS_GAINS: dict[str, str] = {
     # The 1 kHz kinematic gains of the defaults are too fast for a 100 Hz loop closed through
     # wheel servos, skid and a towed load (period-2 oscillation of ω). This set was chosen on
     # ``tune_physics`` (tools/tune_gains.py physics), never on the acceptance scenarios.
-    "ppc.k1": "1.0",
-    "ppc.k1_theta": "4.0",
+    "ppc.k1": "2.0",
+    "ppc.k1_theta": "8.0",
     "ppc.delta": "0.02",
     "mapper.wheel_accel_max": "100",
     "asmdob.lambda2": "10",
     "asmdob.lambda0": "0.05",
     "asmdob.kd": "0.5",
     "asmdob.delta": "0.02",
-    "eso.omega_o": "20",
-    "pid.kp": "2.0",
-    "pid.ki": "1.0",
-    "pid.kp_theta": "4.0",
+    "eso.omega_o": "10",
+    "pid.kp": "4.0",
+    "pid.ki": "2.0",
+    "pid.kp_theta": "8.0",
     "smc.k": "2.0",
     "smc.delta": "0.02",
 }
@@ -165,7 +165,7 @@ def airport_route() -> ScenarioConfig:
     """A concourse route with 3 trolleys: straights, two 90° turns, a U-turn, a wet patch."""
     cfg = ScenarioConfig(name="airport_route", description="Concourse route: straights, 90 "
                          "deg turns, a U-turn, wet patch mu 0.2 on dry 0.8, 3 trolleys, "
-                         "<= 1 m/s", duration=60.0)
+                         "<= 1 m/s", duration=50.0)
     cfg.reference.kind = "waypoints"
     # 90° left, 90° left, then a U-turn (two 90° rights of radius 1.5 m), back east
     cfg.reference.waypoints = polyline_with_arcs(

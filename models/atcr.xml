@@ -28,8 +28,13 @@
            friction; friction here applies only against non-floor geoms. -->
       <geom type="sphere" size="0.08" contype="2" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
             priority="0" group="3" rgba="0.3 0.3 0.3 0.5"/>
-      <!-- wheel hinge: small bearing damping (assumption) -->
-      <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.002"/>
+      <!-- wheel hinge: small bearing damping (assumption). armature 0.05 kg m^2: the rotor
+           inertia of a geared hub motor reflected through its gearbox (about 5e-5 kg m^2 x
+           30^2; assumption). With the bare wheel inertia (0.006) a skidding wheel has almost
+           no inertia, the torque-saturated servo chatters between +-20 N m and the slip
+           figures become meaningless (measured: wheel-speed error std 3.3 rad/s, 90 % of the
+           time at the torque limit in a turn; 0.33 rad/s and 10 % with this value). -->
+      <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.05"/>
     </default>
     <default class="wheel_visual">
       <geom type="cylinder" size="0.08 0.025" contype="0" conaffinity="0" group="1" mass="0"
@@ -40,11 +45,11 @@
     </default>
     <default class="wheel_motor">
       <!-- Velocity servo per wheel, ctrl = wheel speed [rad/s].
-           kv = 300 N*m/(rad/s): assumption (a few hundred; stable under implicitfast, facts
-           report kv up to 5000 stable). forcerange +-20 N*m: assumption, typical continuous
+           kv = 50 N*m/(rad/s): assumption; 0.4 rad/s of speed error saturates the torque, a
+           stiffer servo spends most of a skid turn saturated (explicit, so it chatters). forcerange +-20 N*m: assumption, typical continuous
            torque of a geared hub motor for a 50-60 kg AMR (facts: +-15 N*m with kv 500 fine).
            ctrlrange +-18.75 rad/s = 1.5 m/s / 0.08 m: assumption (1.5 m/s top speed). -->
-      <velocity kv="300" forcelimited="true" forcerange="-20 20" ctrllimited="true"
+      <velocity kv="50" forcelimited="true" forcerange="-20 20" ctrllimited="true"
                 ctrlrange="-18.75 18.75"/>
     </default>
   </default>

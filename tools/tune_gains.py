@@ -39,8 +39,12 @@ GRIDS = {
     "physics": ("ppc", "asmdob", {"ppc.k1": [1, 2, 4], "ppc.k1_theta": [2, 4, 8],
                                    "asmdob.lambda2": [10, 30, 100],
                                    "mapper.wheel_accel_max": [40, 100]}),
+    "physics_pid": ("pid", "none", {"pid.kp": [1, 2, 4], "pid.ki": [0.5, 1, 2],
+                                     "pid.kp_theta": [2, 4, 8]}),
+    "physics_eso": ("ppc", "eso", {"eso.omega_o": [5, 10, 20, 40]}),
 }
-SCENARIO = {"physics": "tune_physics"}
+SCENARIO = {"physics": "tune_physics", "physics_pid": "tune_physics",
+            "physics_eso": "tune_physics"}
 
 
 def main(which: str, fixed: list[str]) -> None:

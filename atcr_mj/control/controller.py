@@ -14,8 +14,10 @@ All three controllers (PPC, SMC, PID) have the paper's backstepping structure:
 * ``filter``: a first-order dirty derivative of the unwrapped ``φ`` with time constant
   ``τ``, discretised exactly: ``φ_f⁺ = φ + (φ_f − φ) e^{−h/τ}``, ``φ̇ = (φ − φ_f)/τ``.
 
-When ``‖m‖`` is below ``m_min`` (2 cm/s) the direction is undefined (the robot is at rest at
-the end of a path, say); ``φ`` is then held and ``φ̇ = 0``.
+When ``‖m‖`` is below ``m_min`` (5 cm/s) the direction is undefined (the robot is at rest at
+the start or end of a path, say): ``φ`` is then held, ``φ̇ = 0`` and ``v`` is the projection
+``m · [cos φ, sin φ]`` of the command on the held heading instead of ``‖m‖`` (so a robot
+that overshot its goal backs up a little instead of creeping on; deviation from eq. (31)).
 """
 
 from __future__ import annotations
@@ -94,4 +96,5 @@ class HeadingShaper:
             self.phi_f = phi + (self.phi_f - phi) * self._a
         self._first = False
         self.phi = phi
-        return np.sqrt(n2), phi, phi_dot
+        v = np.where(ok, np.sqrt(n2), m[:, 0] * np.cos(phi) + m[:, 1] * np.sin(phi))
+        return v, phi, phi_dot

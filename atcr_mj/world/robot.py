@@ -54,7 +54,7 @@ class RobotConfig:
         },
     )
     wheel_kv: float = field(
-        default=300.0, metadata={"help": "wheel velocity-servo gain kv [N*m/(rad/s)]"}
+        default=50.0, metadata={"help": "wheel velocity-servo gain kv [N*m/(rad/s)]"}
     )
     wheel_torque_limit: float = field(
         default=20.0, metadata={"help": "wheel motor torque limit [N*m] (assumption)"}
