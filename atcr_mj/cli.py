@@ -47,12 +47,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list the scenarios")
     _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
     _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
+    cal = sub.add_parser("calibrate", help="fit the skid-steer effective-track factor chi(mu)")
+    cal.add_argument("--out", type=Path, default=RENDERS / "calibration", help="plot folder")
     return p
 
 
 def resolve(args: argparse.Namespace):
     """Scenario + CLI options + ``--set`` → a validated config (raises ConfigError)."""
     cfg = scenarios.get(args.scenario)
+    if args.engine == "mujoco" and cfg.engine != "mujoco":
+        scenarios.use_physics(cfg)  # the 100 Hz gain set, before the user's --set
     for name in ("engine", "controller", "observer", "seed"):
         val = getattr(args, name, None)
         if val is not None:
@@ -76,6 +80,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "list":
             for name, fn in sorted(scenarios.REGISTRY.items()):
                 print(f"{name:18s} {fn().description}")
+            return EXIT_OK
+        if args.cmd == "calibrate":
+            from .calibrate import calibrate
+
+            cal = calibrate(args.out)
+            for mu in sorted({r["mu"] for r in cal["rows"]}):
+                chis = [r["chi"] for r in cal["rows"] if r["mu"] == mu]
+                print(f"mu={mu:.2f} chi={sum(chis) / len(chis):.3f} (ideal-track yaw ratio "
+                      f"{1 / (sum(chis) / len(chis)):.3f})")
+            print(f"fit chi(mu) = polyval({[round(c, 4) for c in cal['chi_poly']]}, mu), "
+                  f"rms {cal['fit_rms']:.3f} -> models/calibration.json, {args.out}")
             return EXIT_OK
         cfg = resolve(args)
         if args.help_config:

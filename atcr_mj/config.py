@@ -68,6 +68,9 @@ class ReferenceConfig:
     waypoints: list[list[float]] = field(
         default_factory=list, metadata={"help": "waypoint path: [[x, y], ...] (m)"}
     )
+    ramp: float = field(
+        default=0.0, metadata={"help": "circle/lemniscate: seconds to ramp up from rest (0 = none)"}
+    )
     accel: float = field(default=0.5, metadata={"help": "waypoint speed profile accel (m/s^2)"})
     lat_accel: float = field(
         default=0.0, metadata={"help": "waypoint lateral accel limit in curves (0 = none)"}
@@ -329,4 +332,6 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     if cfg.reference.kind == "waypoints" and len(cfg.reference.waypoints) < 2:
         raise ConfigError("reference.waypoints", "needs at least two [x, y] points")
     _positive("reference.speed", cfg.reference.speed)
+    if cfg.reference.ramp < 0:
+        raise ConfigError("reference.ramp", f"must be >= 0 s, got {cfg.reference.ramp}")
     return cfg

@@ -9,16 +9,18 @@ from .control.eso import ESO
 from .control.funnel import Funnel
 from .control.observer import NoObserver, Observer
 from .control.ppc import PPC
-from .control.reference import Circle, Lemniscate, WaypointPath
+from .control.reference import Circle, Lemniscate, Ramped, WaypointPath
 
 
 def make_reference(cfg: ScenarioConfig):
     r = cfg.reference
+    if r.kind == "waypoints":  # starts and ends at rest by its own speed profile
+        return WaypointPath(r.waypoints, r.speed, r.accel, r.lat_accel)
     if r.kind == "circle":
-        return Circle(r.radius, r.speed, tuple(r.center), r.phase)
-    if r.kind == "lemniscate":
-        return Lemniscate(r.size, r.speed, tuple(r.center), r.phase)
-    return WaypointPath(r.waypoints, r.speed, r.accel, r.lat_accel)
+        ref = Circle(r.radius, r.speed, tuple(r.center), r.phase)
+    else:
+        ref = Lemniscate(r.size, r.speed, tuple(r.center), r.phase)
+    return Ramped(ref, r.ramp) if r.ramp > 0 else ref
 
 
 def make_funnel(cfg: ScenarioConfig) -> Funnel:

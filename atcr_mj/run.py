@@ -109,15 +109,29 @@ def run(
 
 
 def write_outputs(res: RunResult, render: bool) -> None:
+    """trace.npz and metrics.json first (never lost), then figures, video and report.md."""
     out = res.out_dir
     assert out is not None
     out.mkdir(parents=True, exist_ok=True)
     res.trace.save(out / "trace.npz")
     write_json(out / "metrics.json", res.metrics)
     if render:
-        from .render import plots
+        render_outputs(res.trace, res.config, res.metrics, out)
 
-        plots.run_figures(res.trace, res.config, out)
+
+def render_outputs(trace: Trace, cfg: ScenarioConfig, metrics: dict, out: Path) -> None:
+    """Figures, ``video.mp4`` and ``report.md`` of one run, from its trace only."""
+    from .render import plots, report
+    from .render.video import RenderUnavailable, render_video
+
+    figures = plots.run_figures(trace, cfg, out)
+    try:
+        render_video(trace, cfg, out / "video.mp4")
+    except RenderUnavailable as exc:  # figures and report are still useful without GL
+        import sys
+
+        sys.stderr.write(f"atcr-mj: warning: no video: {exc}\n")
+    report.write_run_report(out, metrics, figures)
 
 
 def write_json(path: Path, obj: dict) -> None:

@@ -89,9 +89,15 @@ def use_physics(cfg: ScenarioConfig) -> ScenarioConfig:
 
 
 def _on_path(cfg: ScenarioConfig) -> ScenarioConfig:
-    """Start on the reference at rest, facing along it, with a funnel for small errors."""
+    """Start on the reference at rest, facing along it, with a funnel for small errors.
+
+    Periodic references get a 2 s ramp from rest (a towing robot at rest cannot follow a
+    reference that starts at speed).
+    """
     from .factory import make_reference
 
+    if cfg.reference.kind != "waypoints":
+        cfg.reference.ramp = 2.0
     s = make_reference(cfg).sample(0.0)
     cfg.initial.x, cfg.initial.y = float(s.p[0, 0]), float(s.p[0, 1])
     v = s.v[0] if np.linalg.norm(s.v[0]) > 1e-9 else make_reference(cfg).sample(0.5).v[0]

@@ -14,7 +14,7 @@ from atcr_mj.control.eso import ESO, ESOConfig
 from atcr_mj.control.funnel import Funnel, FunnelConfig
 from atcr_mj.control.kinematics import unicycle_rhs, wrap_angle
 from atcr_mj.control.ppc import PPC, PPCConfig
-from atcr_mj.control.reference import Circle, Lemniscate, WaypointPath
+from atcr_mj.control.reference import Circle, Lemniscate, Ramped, WaypointPath
 
 H = 1e-6
 
@@ -89,14 +89,23 @@ def test_heading_shaper_keeps_phi_continuous_across_pi():
     np.testing.assert_allclose(phis, np.linspace(3.0, 3.3, 7), atol=1e-12)
 
 
-@pytest.mark.parametrize("ref", [Circle(2.0, 0.7, (1, -1), 0.3), Lemniscate(2.5, 0.6)])
+@pytest.mark.parametrize("ref", [Circle(2.0, 0.7, (1, -1), 0.3), Lemniscate(2.5, 0.6),
+                                 Ramped(Circle(3.0, 0.6), 2.0)])
 def test_reference_derivatives(ref):
-    for t in (0.2, 1.7, 5.0):
+    for t in (0.2, 1.7, 2.0, 5.0):
         s = ref.sample(t)
         np.testing.assert_allclose(s.v, (ref.sample(t + H).p - ref.sample(t - H).p) / (2 * H),
                                    rtol=1e-6, atol=1e-7)
         np.testing.assert_allclose(s.a, (ref.sample(t + H).v - ref.sample(t - H).v) / (2 * H),
                                    rtol=1e-5, atol=1e-6)
+
+
+def test_ramped_reference_starts_at_rest_and_joins_the_path():
+    base, ramped = Circle(3.0, 0.6), Ramped(Circle(3.0, 0.6), 2.0)
+    np.testing.assert_allclose(ramped.sample(0.0).v, 0.0, atol=1e-12)
+    np.testing.assert_allclose(ramped.sample(0.0).p, base.sample(0.0).p)
+    np.testing.assert_allclose(ramped.sample(5.0).p, base.sample(4.0).p)  # lags by T/2
+    np.testing.assert_allclose(ramped.sample(5.0).v, base.sample(4.0).v)
 
 
 def test_waypoint_path_speed_profile_and_derivatives():

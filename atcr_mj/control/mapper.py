@@ -94,7 +94,7 @@ class WheelMapper:
         # feasible scale interval per wheel: |s w| <= W and |s w - p| <= dv
         lo = np.zeros(w.shape[0])
         hi = np.ones(w.shape[0])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for j in range(2):
                 wj, pj = w[:, j], self.prev[:, j]
                 nz = np.abs(wj) > 1e-12

@@ -84,6 +84,30 @@ class Lemniscate:
         return RefSample(p, v, acc)
 
 
+class Ramped:
+    """Start a periodic reference from rest: ``p_d(t) = p(τ(t))`` with a smooth time warp.
+
+    ``τ(t) = t³/T² − t⁴/(2T³)`` for ``t < T`` and ``t − T/2`` after, so ``τ̇`` rises from 0 to 1
+    over ``T`` seconds (``τ̇ = 3s² − 2s³``, ``s = t/T``) and ``τ``, ``τ̇``, ``τ̈`` are continuous.
+    Then ``ṗ_d = p'(τ) τ̇`` and ``p̈_d = p''(τ) τ̇² + p'(τ) τ̈``. A robot that starts at rest
+    cannot follow a reference that starts at speed; the paper's circle (``T = 0``) does.
+    """
+
+    def __init__(self, ref, ramp: float) -> None:
+        self.ref, self.T = ref, float(ramp)
+
+    def sample(self, t: Array | float) -> RefSample:
+        t = _as_t(t)
+        T = self.T
+        s = np.clip(t / T, 0.0, 1.0)
+        tau = np.where(t < T, T * (s**3 - 0.5 * s**4), t - 0.5 * T)
+        tau_d = np.where(t < T, 3 * s**2 - 2 * s**3, 1.0)
+        tau_dd = np.where(t < T, (6 * s - 6 * s**2) / T, 0.0)
+        base = self.ref.sample(tau)
+        return RefSample(base.p, base.v * tau_d[:, None],
+                         base.a * tau_d[:, None] ** 2 + base.v * tau_dd[:, None])
+
+
 def _natural_cubic_spline(u: Array, y: Array) -> Array:
     """Second derivatives ``M`` of the natural cubic spline through ``(u_k, y_k)``.
 

@@ -1,0 +1,105 @@
+"""The MuJoCo engine: real slip, the calibrated mapper, the closed loop (short runs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from atcr_mj import scenarios
+from atcr_mj.calibrate import drive
+from atcr_mj.control.mapper import WheelMapper, chi_of_mu, load_calibration
+from atcr_mj.run import run
+
+
+def _mapper(accel=40.0, speed=18.75, chi=2.0):
+    m = WheelMapper(0.08, 0.38, chi, speed, accel, 0.01)
+    m.reset(1)
+    return m
+
+
+def test_mapper_preserves_curvature_under_speed_saturation():
+    m = _mapper(accel=1e9)
+    u = np.array([[3.0, 2.0]])  # far beyond 1.5 m/s wheel speed
+    wheel, u_app, limited, kept = m(u)
+    assert limited[0] and kept[0]
+    assert np.abs(wheel).max() == pytest.approx(18.75)
+    assert u_app[0, 1] / u_app[0, 0] == pytest.approx(2.0 / 3.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(v=st.floats(-3, 3), w=st.floats(-6, 6), pl=st.floats(-18, 18), pr=st.floats(-18, 18))
+def test_mapper_respects_limits_and_keeps_curvature_when_it_can(v, w, pl, pr):
+    m = _mapper()
+    m.prev = np.array([[pl, pr]])
+    wheel, u_app, limited, kept = m(np.array([[v, w]]))
+    assert np.all(np.abs(wheel) <= 18.75 + 1e-9)
+    assert np.all(np.abs(wheel[0, :2] - [pl, pr]) <= 0.4 + 1e-9)  # 40 rad/s² · 10 ms
+    if kept[0] and abs(v) > 1e-6 and abs(u_app[0, 0]) > 1e-9:
+        assert u_app[0, 1] / u_app[0, 0] == pytest.approx(w / v, rel=1e-6, abs=1e-9)
+
+
+def test_skid_steer_turns_slower_than_the_ideal_track_commands():
+    """Real slip: with the ideal track the yaw rate falls well short of the command."""
+    v_a, w_a = drive(0.8, 0.3, 1.0, chi=1.0, seconds=3.0)
+    assert w_a / 1.0 < 0.9
+    assert v_a == pytest.approx(0.3, abs=0.02)
+
+
+def test_calibrated_track_factor_restores_the_yaw_rate():
+    cal = load_calibration()
+    assert cal is not None, "models/calibration.json missing: run atcr-mj calibrate"
+    chi = float(chi_of_mu(0.5, cal))
+    _, w_ideal = drive(0.5, 0.3, 0.8, chi=1.0, seconds=3.0)
+    _, w_cal = drive(0.5, 0.3, 0.8, chi=chi, seconds=3.0)
+    assert abs(w_cal / 0.8 - 1) < 0.1 < abs(w_ideal / 0.8 - 1)
+
+
+@pytest.fixture(scope="module")
+def turn_run():
+    """PPC+ASMDOB on a short tow_circle with the ideal track (no calibration)."""
+    cfg = scenarios.get("tow_circle")
+    cfg.duration = 8.0
+    cfg.mapper.track_factor = 1.0
+    return run(cfg)
+
+
+def test_slip_is_recorded_and_visible_in_turns(turn_run):
+    tr, m = turn_run.trace, turn_run.metrics
+    for key in ("slip_long", "lateral_vel", "yaw_rate_ratio", "torque", "wheel_speed",
+                "d_true", "qpos"):
+        assert key in tr.data
+    assert m["slip"]["longitudinal_mean"] > 0.01
+    assert m["slip"]["lateral_mean"] > 1e-3
+    assert 0 <= m["saturation_fraction"] <= 1
+    assert m["realtime_factor"] > 0
+
+
+def test_straight_driving_has_a_small_lumped_disturbance():
+    cfg = scenarios.get("friction_step")
+    cfg.floor.mu_step_time = -1.0
+    cfg.duration = 6.0
+    res = run(cfg)
+    t = res.trace.t
+    cruise = (t > 3.0) & (t < 6.0)  # on the 8 m straight, after the start-up
+    d = res.trace["d_true"][cruise, 0, :2]
+    assert np.abs(d).max() < 0.02
+
+
+def test_funnel_holds_on_a_short_tow_circle():
+    cfg = scenarios.get("tow_circle")
+    cfg.duration = 8.0
+    res = run(cfg)
+    e, bound = res.trace["e"][:, 0], res.trace["bound"][:, 0]
+    assert np.all(np.abs(e) < bound)
+    assert res.metrics["status"] == "ok"
+    assert res.metrics["funnel"]["held"]
+
+
+def test_ice_stress_reports_the_broken_funnel_without_crashing():
+    cfg = scenarios.get("ice_stress")
+    cfg.duration = 6.0
+    m = run(cfg).metrics
+    assert m["status"] == "funnel_violated"
+    assert m["funnel"]["first_violation_s"] is not None
