@@ -49,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
     cal = sub.add_parser("calibrate", help="fit the skid-steer effective-track factor chi(mu)")
     cal.add_argument("--out", type=Path, default=RENDERS / "calibration", help="plot folder")
+    from . import bench, sweep
+
+    sweep.add_arguments(sub.add_parser("sweep", help="parameter sweep on batched physics"))
+    bench.add_arguments(sub.add_parser("bench", help="speed of the harness against MuJoCo"))
     return p
 
 
@@ -92,6 +96,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"fit chi(mu) = polyval({[round(c, 4) for c in cal['chi_poly']]}, mu), "
                   f"rms {cal['fit_rms']:.3f} -> models/calibration.json, {args.out}")
             return EXIT_OK
+        if args.cmd in ("sweep", "bench"):
+            from . import bench, sweep
+
+            return (sweep if args.cmd == "sweep" else bench).cli(args)
         cfg = resolve(args)
         if args.help_config:
             print(help_config(cfg))

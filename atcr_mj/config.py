@@ -31,11 +31,11 @@ from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.trolleys import TrolleyConfig
 
-ENGINES = ("kinematic", "mujoco")
+ENGINES = ("kinematic", "mujoco", "batch")
 CONTROLLERS = ("ppc", "smc", "pid")
 OBSERVERS = ("asmdob", "eso", "none")
 REFERENCES = ("circle", "lemniscate", "waypoints")
-DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2}
+DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2, "batch": 1e-2}
 
 
 @dataclass
@@ -89,7 +89,7 @@ class LimitsConfig:
 class ScenarioConfig:
     name: str = field(default="custom", metadata={"help": "scenario name"})
     description: str = field(default="", metadata={"help": "one-line description"})
-    engine: str = field(default="kinematic", metadata={"help": "kinematic | mujoco"})
+    engine: str = field(default="kinematic", metadata={"help": "kinematic | mujoco | batch"})
     controller: str = field(default="ppc", metadata={"help": "ppc | smc | pid"})
     observer: str = field(default="asmdob", metadata={"help": "asmdob | eso | none"})
     duration: float = field(default=10.0, metadata={"help": "simulated time (s)"})

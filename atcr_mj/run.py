@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics as metrics_mod
-from .config import ScenarioConfig, to_dict, validate
+from .config import ScenarioConfig, leaves, to_dict, validate
 from .control.disturbance import Disturbance
 from .engines.base import closed_loop
 from .engines.kinematic import KinematicPlant
+from .errors import ConfigError
 from .factory import make_controller, make_funnel, make_observer, make_reference
 from .trace import Trace, atomic_write
 
@@ -56,7 +57,7 @@ def make_plant(cfg: ScenarioConfig):
         return KinematicPlant(dist, cfg.plant_dt, cfg.limits.v_max, cfg.limits.w_max)
     from .engines.physics import PhysicsPlant  # MuJoCo only when asked for
 
-    return PhysicsPlant(cfg)
+    return PhysicsPlant([cfg], stepper="batch" if cfg.engine == "batch" else "data")
 
 
 def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
@@ -70,6 +71,57 @@ def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
     plant = make_plant(cfg)
     return closed_loop(plant, controller, observer, reference, funnel, cfg.duration, cfg.h, q0,
                        progress=progress)
+
+
+# Config keys that may differ between the simulations of one batch: they change the plant,
+# its start or its noise, not the controller, observer, reference or model structure.
+PER_SIM_KEYS = ("name", "description", "seed", "initial.", "floor.mu", "floor.patches",
+                "trolley.mass", "trolley.rolling_resistance", "trolley.caster_damping",
+                "trolley.caster_friction", "robot.mass", "robot.wheel_friction",
+                "mapper.track_factor", "sensors.noise_pos", "sensors.noise_yaw")
+
+
+def batch_key(cfg: ScenarioConfig) -> str:
+    """Configs with equal keys can step together in one ``mujoco.batch.Batch``."""
+    flat = {k: v for k, _, _, v in leaves(cfg)
+            if not any(k == p or (p.endswith(".") and k.startswith(p)) or
+                       (k.startswith(p) and k[len(p):len(p) + 1] in ("", "_"))
+                       for p in PER_SIM_KEYS)}
+    flat["n_patches"] = len(cfg.floor.patches)
+    return json.dumps(flat, sort_keys=True, default=str)
+
+
+def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
+                  progress: bool = False) -> list[tuple[Trace, float]]:
+    """Physics runs of many configs: groups of compatible configs share one Batch.
+
+    Returns ``(trace, wall_seconds)`` per config, in order; the wall time of a group is
+    shared equally by its runs. Every config is validated before anything runs.
+    """
+    for c in cfgs:
+        validate(c)
+        if c.engine == "kinematic":
+            raise ConfigError("engine", "batched runs need a physics engine (mujoco, batch)")
+    from .engines.physics import PhysicsPlant
+
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(cfgs):
+        groups.setdefault(batch_key(c), []).append(i)
+    out: list[tuple[Trace, float] | None] = [None] * len(cfgs)
+    for ids in groups.values():
+        t0 = time.perf_counter()
+        group = [cfgs[i] for i in ids]
+        c0 = group[0]
+        reference, funnel = make_reference(c0), make_funnel(c0)
+        controller, observer = make_controller(c0, funnel), make_observer(c0)
+        q0 = np.concatenate([initial_state(c, controller, reference) for c in group])
+        plant = PhysicsPlant(group, stepper="batch", nthread=nthread)
+        trace = closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h,
+                            q0, progress=progress)
+        wall = (time.perf_counter() - t0) / len(ids)
+        for j, i in enumerate(ids):
+            out[i] = (trace.run(j), wall)
+    return out  # type: ignore[return-value]
 
 
 def evaluate(cfg: ScenarioConfig, trace: Trace, wall_time: float) -> dict:
@@ -101,6 +153,12 @@ def run(
     t0 = time.perf_counter()
     trace = simulate(cfg, progress=progress)
     wall = time.perf_counter() - t0
+    return finish(cfg, trace, wall, out_dir, render)
+
+
+def finish(cfg: ScenarioConfig, trace: Trace, wall: float, out_dir: str | Path | None,
+           render: bool) -> RunResult:
+    """Metrics of a finished trace, and its files when ``out_dir`` is given."""
     metrics = evaluate(cfg, trace, wall)
     res = RunResult(cfg, trace, metrics, Path(out_dir) if out_dir else None)
     if out_dir is not None:

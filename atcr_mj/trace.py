@@ -23,11 +23,24 @@ CORE = ("q", "p_ref", "v_ref", "phi", "e", "u", "u_applied", "d_true", "d_hat", 
 
 @dataclass
 class Trace:
+    """Recorded arrays ``(K, N, …)``; ``faults[i]``/``fault_times[i]`` say how run ``i`` ended
+    and ``lengths[i]`` how many ticks of it are valid (all ``K`` unless it diverged)."""
+
     t: Array
     data: dict[str, Array]
-    fault: str | None = None
-    fault_time: float | None = None
+    faults: list[str | None] = field(default_factory=list)
+    fault_times: list[float | None] = field(default_factory=list)
+    lengths: Array | None = None
     meta: dict = field(default_factory=dict)
+
+    @property
+    def fault(self) -> str | None:
+        """The fault of a single-run trace (``None`` if it ran to the end)."""
+        return self.faults[0] if self.faults else None
+
+    @property
+    def fault_time(self) -> float | None:
+        return self.fault_times[0] if self.fault_times else None
 
     # -------------------------------------------------------------- recording
     @classmethod
@@ -67,9 +80,12 @@ class Trace:
         return 1.0 - np.abs(self.data["e"]) / self.data["bound"]
 
     def run(self, i: int) -> Trace:
-        """The ``i``-th run of a batch as an ``N = 1`` trace."""
-        return Trace(self.t, {k: v[:, i : i + 1] for k, v in self.data.items()},
-                     self.fault, self.fault_time, dict(self.meta))
+        """The ``i``-th run of a batch as an ``N = 1`` trace (cut at its last valid tick)."""
+        K = int(self.lengths[i]) if self.lengths is not None else len(self.t)
+        return Trace(self.t[:K], {k: v[:K, i : i + 1] for k, v in self.data.items()},
+                     [self.faults[i]] if self.faults else [],
+                     [self.fault_times[i]] if self.fault_times else [],
+                     np.array([K]), dict(self.meta))
 
     # -------------------------------------------------------------- files
     def save(self, path: str | Path) -> None:
@@ -85,7 +101,7 @@ class Trace:
         with np.load(path) as z:
             t = z["t"]
             data = {k: z[k][:, None] for k in z.files if k not in ("t", "q_ref", "margin")}
-        return cls(t, data)
+        return cls(t, data, lengths=np.array([len(t)]))
 
 
 def atomic_write(path: str | Path, write) -> None:

@@ -80,7 +80,7 @@ def test_run_figures_physics_extras(tmp_path: Path) -> None:
 def test_run_figures_with_violations_nan_and_fault(tmp_path: Path) -> None:
     tr = synthetic(err_scale=3.0)  # far outside the funnel
     tr.data["e"][-20:] = np.nan
-    tr.fault, tr.fault_time = "non-finite state", float(tr.t[-1])
+    tr.faults, tr.fault_times = ["non-finite state"], [float(tr.t[-1])]
     for p in plots.run_figures(tr, cfg("smc", "none"), tmp_path):
         assert_png(p)
 

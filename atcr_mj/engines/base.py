@@ -11,8 +11,9 @@ and observer at the control period ``h`` with zero-order hold::
         record tick k
         plant.advance(h)                                      # physics substeps / RK4
 
-A plant reports a divergence (non-finite state, solver warnings, a flipped robot) through
-:meth:`Plant.fault`; the loop then stops and the trace keeps every finite tick before it.
+A plant reports divergences (non-finite state, solver warnings, a flipped robot) per
+simulation through :meth:`Plant.fault`. A diverged simulation is frozen and its trace ends
+at its last healthy tick; the others go on, and the loop stops when none is left.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class Plant(Protocol):
 
     def extras(self) -> dict[str, Array]: ...
 
-    def fault(self) -> str | None: ...
+    def fault(self) -> list[str | None]: ...
 
 
 def closed_loop(
@@ -67,14 +68,18 @@ def closed_loop(
     controller.reset(q)
     u_app = np.zeros((n, 2))
     rec = Trace.allocate(K + 1, n)
-    fault: str | None = None
+    length = np.full(n, K + 1)
+    faults: list[str | None] = [None] * n
     bar = _progress(K + 1, progress)
-    last = -1
     for k in range(K + 1):
         t = k * h
-        if not np.all(np.isfinite(q)):
-            fault = "non-finite state"
+        bad = ~np.all(np.isfinite(q), axis=1)
+        for i in np.nonzero(bad)[0]:
+            if faults[i] is None:
+                faults[i], length[i] = "non-finite state", k
+        if all(f is not None for f in faults):
             break
+        q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
         d_hat, d_hat_dot = observer.update(q, u_app)
         ref = reference.sample(t)
         out = controller(t, q, ref, d_hat, d_hat_dot)
@@ -84,21 +89,23 @@ def closed_loop(
             u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
             rho=funnel.rho(t), bound=funnel.bound(t), extras=plant.extras(),
         )
-        last = k
         if bar is not None:
             bar.update(1)
         if k == K:
             break
         plant.advance(h)
-        fault = plant.fault()
-        if fault is not None:
+        for i, msg in enumerate(plant.fault()):
+            if msg is not None and faults[i] is None:
+                faults[i], length[i] = msg, k + 1
+        if all(f is not None for f in faults):
             break
         q = plant.measure()
     if bar is not None:
         bar.close()
-    trace = rec.truncate(last + 1)
-    trace.fault = fault
-    trace.fault_time = (last + 1) * h if fault else None
+    trace = rec.truncate(int(length.max()))
+    trace.lengths = length
+    trace.faults = faults
+    trace.fault_times = [float(length[i] * h) if faults[i] else None for i in range(n)]
     return trace
 
 

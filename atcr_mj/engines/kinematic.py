@@ -71,5 +71,6 @@ class KinematicPlant:
     def extras(self) -> dict[str, Array]:
         return {}
 
-    def fault(self) -> str | None:
-        return None if np.all(np.isfinite(self.q)) else "non-finite state"
+    def fault(self) -> list[str | None]:
+        ok = np.all(np.isfinite(self.q), axis=1)
+        return [None if f else "non-finite state" for f in ok]

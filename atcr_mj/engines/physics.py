@@ -1,15 +1,27 @@
-"""``--engine mujoco``: one MuJoCo simulation of the skid-steer ATCR (and its trolleys).
+"""Physics engines: ``mujoco`` (one MjData per simulation) and ``batch`` (``mujoco.batch``).
+
+One plant, :class:`PhysicsPlant`, advances ``N`` simulations that share a compiled model
+structure (same number of trolleys and floor tiles); each simulation may have its own
+parameters (friction, masses, seed), compiled into its own ``MjModel``. Two steppers move
+them and expose the same ``(N, …)`` arrays, so every line of sensing, mapping and recording
+below is shared:
+
+* :class:`DataStepper` — one ``MjData`` per simulation and ``mj_step`` (``--engine mujoco``;
+  ``N = 1`` for a single run, or the "naive loop" of the benchmark);
+* :class:`BatchStepper` — ``mujoco.batch.Batch`` with ``set_models``, stepping all
+  simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
+  bit-identical to an ``mj_step`` loop, so both give the same trace.
 
 Per control tick of period ``h`` (a whole multiple of the model's 2 ms step):
 
 * **measure** — ``q = [x, y, θ]`` from the sensors (``base_pos``, yaw of ``base_quat``,
-  unwrapped so θ is continuous), with optional seeded Gaussian noise and a latency of
-  ``sensors.latency`` control ticks;
+  unwrapped so θ is continuous), with optional seeded Gaussian noise (one generator per
+  simulation, seeded by its ``seed``) and a latency of ``sensors.latency`` ticks;
 * **apply** — the :class:`~atcr_mj.control.mapper.WheelMapper` turns ``(v, ω)`` into four
   wheel-speed servo commands (curvature-keeping limits); the limited ``(v, ω)`` is returned
   as the applied input, which the observer uses (anti-windup);
-* **advance** — the floor friction schedule is applied, then ``mj_step`` runs ``h / dt``
-  times with the wheel commands held (zero-order hold).
+* **advance** — the floor friction schedule is applied, then ``h / dt`` physics steps run
+  with the wheel commands held (zero-order hold).
 
 Recorded per tick: the ground-truth lumped disturbance
 ``d_true = q̇_measured − T(θ) u_applied`` with ``q̇ = [v_x, v_y]`` of the world-frame velocity
@@ -18,10 +30,12 @@ mapper limited it), the per-wheel longitudinal slip ratio
 ``(r ω_w − v_w) / max(|r ω_w|, |v_w|, 0.05 m/s)`` with ``v_w = v_x^body − ω_z y_w`` the
 contact-point speed, the body side-slip velocity ``v_y^body``, the yaw-rate ratio (measured
 / applied ω), wheel speeds, commands, actuator torques, saturation and the full ``qpos``
-(for the video).
+(for the video). As with ``mj_step``, sensor values describe the state before the last
+physics substep.
 
-Faults stop the run (``status: diverged``): a non-finite state, a MuJoCo warning (bad qacc,
-contact or constraint buffer full, …), the base tilted more than 60° or lifted off the floor.
+Faults end a simulation (``status: diverged``): a non-finite state, a MuJoCo error or
+warning (bad qacc/qvel/qpos — MuJoCo then resets the simulation —, contact or constraint
+buffer full), the base tilted more than 60° or lifted more than 0.5 m off the floor.
 """
 
 from __future__ import annotations
@@ -38,87 +52,212 @@ from ..errors import ConfigError
 Array = np.ndarray
 
 WARNINGS = {
-    mujoco.mjtWarning.mjWARN_BADQACC: "bad qacc (unstable simulation)",
-    mujoco.mjtWarning.mjWARN_BADQVEL: "bad qvel",
-    mujoco.mjtWarning.mjWARN_BADQPOS: "bad qpos",
-    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer full",
-    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint buffer full",
+    int(mujoco.mjtWarning.mjWARN_BADQACC): "bad qacc (unstable simulation)",
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): "bad qvel",
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): "bad qpos",
+    int(mujoco.mjtWarning.mjWARN_CONTACTFULL): "contact buffer full",
+    int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
 
 
-def yaw_of_quat(q: Array) -> float:
-    w, x, y, z = q
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+def yaw_of_quat(q: Array) -> Array:
+    """Yaw of quaternions ``[w, x, y, z]`` (…, 4)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+# ----------------------------------------------------------------------------- steppers
+
+
+class DataStepper:
+    """``N`` independent ``MjData``, stepped one after the other with ``mj_step``."""
+
+    def __init__(self, scenes, base_body: int) -> None:
+        self.models = [s.model for s in scenes]
+        self.datas = [s.make_data() for s in scenes]
+        self.base = base_body
+
+    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+        for i, c in zip(ids, ctrl, strict=True):
+            self.datas[i].ctrl[act] = c
+
+    def step(self, ids: Array, nstep: int) -> dict[int, str]:
+        errors = {}
+        for i in ids:
+            try:
+                mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
+            except mujoco.FatalError as exc:  # pragma: no cover - depends on MuJoCo
+                errors[int(i)] = str(exc)
+        return errors
+
+    def read(self) -> dict[str, Array]:
+        d = self.datas
+        return {
+            "sensordata": np.stack([x.sensordata for x in d]),
+            "qpos": np.stack([x.qpos for x in d]),
+            "qvel": np.stack([x.qvel for x in d]),
+            "actuator_force": np.stack([x.actuator_force for x in d]),
+            "base_xpos": np.stack([x.xpos[self.base] for x in d]),
+            "base_xmat": np.stack([x.xmat[self.base] for x in d]),
+            "xpos": np.stack([x.xpos for x in d]),
+            "warnings": np.stack([x.warning.number for x in d]),
+            "time": np.array([x.time for x in d]),
+        }
+
+    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
+        self.models[i].geom_friction[geoms, 0] = mu
+
+
+class BatchStepper:
+    """All simulations in one ``mujoco.batch.Batch`` (one compiled model each)."""
+
+    FIELDS = ("sensordata", "qpos", "qvel", "actuator_force", "xpos", "xmat", "time", "ctrl")
+
+    def __init__(self, scenes, base_body: int, nthread: int = 0) -> None:
+        import mujoco.batch
+
+        self.models = [s.model for s in scenes]
+        self.batch = mujoco.batch.Batch(self.models[0], len(scenes), nthread=nthread)
+        self.batch.set_models(self.models)
+        # bind before stepping: a derived field bound later reads zero until the next call
+        self.f = {name: self.batch.bind(name) for name in self.FIELDS}
+        self.batch.reset()
+        self.base = base_body
+        self._error = mujoco.batch.SimulationError
+
+    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+        c = self.f["ctrl"]
+        c[np.ix_(ids, act)] = ctrl
+
+    def step(self, ids: Array, nstep: int) -> dict[int, str]:
+        try:
+            self.batch.step(ids=np.asarray(ids, dtype=np.int64), nstep=nstep)
+        except self._error as exc:
+            return {int(i): self.batch.error(int(i)) for i in exc.ids}
+        return {}
+
+    def read(self) -> dict[str, Array]:
+        f = self.f
+        return {
+            "sensordata": f["sensordata"].copy(),
+            "qpos": f["qpos"].copy(),
+            "qvel": f["qvel"].copy(),
+            "actuator_force": f["actuator_force"].copy(),
+            "base_xpos": f["xpos"][:, self.base].copy(),
+            "base_xmat": f["xmat"][:, self.base].copy(),
+            "xpos": f["xpos"].copy(),
+            "warnings": np.asarray(self.batch.warning)[..., 1].copy(),
+            "time": f["time"].copy(),
+        }
+
+    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
+        self.models[i].geom_friction[geoms, 0] = mu
+        self.batch.set_models(self.models)  # the batch reads models again after an edit
+
+
+# ----------------------------------------------------------------------------- plant
+
+
+def _check_batchable(cfgs) -> None:
+    first = cfgs[0]
+    for c in cfgs[1:]:
+        if c.trolleys != first.trolleys or len(c.floor.patches) != len(first.floor.patches):
+            raise ValueError("simulations of one batch must share trolleys and floor patches")
+        if c.h != first.h or c.robot.wheel_speed_limit != first.robot.wheel_speed_limit:
+            raise ValueError("simulations of one batch must share control_dt and robot limits")
 
 
 class PhysicsPlant:
-    """A :class:`~atcr_mj.engines.base.Plant` backed by one ``MjData``."""
+    """A batched :class:`~atcr_mj.engines.base.Plant` on MuJoCo (see the module docstring).
 
-    n = 1
+    ``cfgs`` gives one config per simulation (or one config for a single run); ``stepper``
+    is ``"data"`` (one MjData each) or ``"batch"`` (``mujoco.batch``, ``nthread`` threads).
+    """
 
-    def __init__(self, cfg) -> None:
-        self.cfg = cfg
-        self.rng = np.random.default_rng(cfg.seed)
+    def __init__(self, cfgs, stepper: str = "data", nthread: int = 0) -> None:
+        self.cfgs = list(cfgs) if isinstance(cfgs, (list, tuple)) else [cfgs]
+        _check_batchable(self.cfgs)
+        self.n = len(self.cfgs)
+        self.stepper_kind, self.nthread = stepper, nthread
+        self.rngs = [np.random.default_rng(c.seed) for c in self.cfgs]
 
     # ------------------------------------------------------------------ set-up
     def reset(self, q0: Array) -> None:
         from ..world.scene import build_scene
 
-        cfg = self.cfg
-        try:
-            self.scene = build_scene(cfg.robot, cfg.trolley, cfg.floor, cfg.trolleys,
-                                     tuple(q0[0]))
-        except ValueError as exc:
-            raise ConfigError("trolleys" if "trolley" in str(exc) else "floor", str(exc)) from None
-        m = self.model = self.scene.model
-        info = self.info = self.scene.info
-        dt = m.opt.timestep
+        scenes = []
+        for c, pose in zip(self.cfgs, q0, strict=True):
+            try:
+                scenes.append(build_scene(c.robot, c.trolley, c.floor, c.trolleys, tuple(pose)))
+            except ValueError as exc:
+                field = "trolleys" if "trolley" in str(exc) else "floor"
+                raise ConfigError(field, str(exc)) from None
+        self.scenes = scenes
+        info = self.info = scenes[0].info
+        cfg = self.cfgs[0]
+        dt = scenes[0].model.opt.timestep
         ratio = cfg.h / dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError("control_dt", f"must be a whole multiple of the physics step "
                               f"{dt} s, got {cfg.h}")
         self.substeps = int(round(ratio))
-        self.data = self.scene.make_data()
+        base = info.base_body_id
+        self.stepper = (BatchStepper(scenes, base, self.nthread) if self.stepper_kind == "batch"
+                        else DataStepper(scenes, base))
+        cal = load_calibration()
+        chi = np.array([c.mapper.track_factor if c.mapper.track_factor > 0
+                        else float(chi_of_mu(c.floor.mu, cal)) for c in self.cfgs])
         mc = cfg.mapper
-        chi = mc.track_factor if mc.track_factor > 0 else chi_of_mu(cfg.floor.mu,
-                                                                    load_calibration())
-        speed_max = mc.wheel_speed_max or cfg.robot.wheel_speed_limit
-        self.mapper = WheelMapper(info.wheel_radius, info.track, chi, speed_max,
+        self.mapper = WheelMapper(info.wheel_radius, info.track, chi,
+                                  mc.wheel_speed_max or cfg.robot.wheel_speed_limit,
                                   mc.wheel_accel_max, cfg.h)
-        self.mapper.reset(1)
-        self.chi = float(np.asarray(chi))
+        self.mapper.reset(self.n)
+        self.chi = chi
         self.act = np.asarray(info.wheel_actuator_ids)
         self.wdof = np.asarray(info.wheel_dof_adrs)
         self.y_w = np.array([1, -1, 1, -1]) * info.half_track  # fl, fr, rl, rr
-        self.torque_limit = cfg.robot.wheel_torque_limit
-        self._theta = float(q0[0, 2])
-        self._queue: deque = deque(maxlen=cfg.sensors.latency + 1)
-        self.u_app = np.zeros((1, 2))
-        self.wheel_cmd = np.zeros(4)
-        self.limited = False
-        self._warn0 = self.data.warning.number.copy()
+        self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.cfgs])
+        self.floor_ids = np.asarray(info.floor_geom_ids)
+        self._mu_now = [None] * self.n
+        self.alive = np.ones(self.n, dtype=bool)
+        self.faults: list[str | None] = [None] * self.n
+        self._theta = q0[:, 2].astype(float).copy()
+        self._queue: deque = deque(maxlen=max(c.sensors.latency for c in self.cfgs) + 1)
+        self.u_app = np.zeros((self.n, 2))
+        self.wheel_cmd = np.zeros((self.n, 4))
+        self.limited = np.zeros(self.n, dtype=bool)
+        self._warn0 = None
         self._read()
 
     # ------------------------------------------------------------------ sensing
+    def _sensor(self, sd: Array, name: str) -> Array:
+        a = self.info.sensor_adr[name]
+        return sd[:, a : a + self.info.sensor_dim[name]]
+
     def _read(self) -> None:
-        """Ground truth from the sensors (no noise): pose, velocities, wheel states."""
-        d, info = self.data, self.info
-        pos = info.sensor(d, "base_pos")
-        self._theta = unwrap_towards(yaw_of_quat(info.sensor(d, "base_quat")), self._theta)
-        self.q_true = np.array([[pos[0], pos[1], self._theta]])
-        vel = info.sensor(d, "base_linvel")
-        self.yaw_rate = float(info.sensor(d, "base_gyro")[2])
-        self.q_dot = np.array([[vel[0], vel[1], self.yaw_rate]])
-        c, s = np.cos(self._theta), np.sin(self._theta)
-        self.v_body = np.array([c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1]])
-        self.wheel_speed = d.qvel[self.wdof].copy()
-        self.torque = d.actuator_force[self.act].copy()
+        """Ground truth from the sensors (no noise), then the noisy, delayed measurement."""
+        s = self.state = self.stepper.read()
+        sd = s["sensordata"]
+        if self._warn0 is None:
+            self._warn0 = s["warnings"].copy()
+        pos = self._sensor(sd, "base_pos")
+        self._theta = unwrap_towards(yaw_of_quat(self._sensor(sd, "base_quat")), self._theta)
+        self.q_true = np.column_stack([pos[:, 0], pos[:, 1], self._theta])
+        vel = self._sensor(sd, "base_linvel")
+        self.yaw_rate = self._sensor(sd, "base_gyro")[:, 2].copy()
+        self.q_dot = np.column_stack([vel[:, 0], vel[:, 1], self.yaw_rate])
+        c, sn = np.cos(self._theta), np.sin(self._theta)
+        self.v_body = np.column_stack([c * vel[:, 0] + sn * vel[:, 1],
+                                       -sn * vel[:, 0] + c * vel[:, 1]])
+        self.wheel_speed = s["qvel"][:, self.wdof]
+        self.torque = s["actuator_force"][:, self.act]
         meas = self.q_true.copy()
-        sc = self.cfg.sensors
-        if sc.noise_pos > 0:
-            meas[0, :2] += self.rng.normal(0.0, sc.noise_pos, 2)
-        if sc.noise_yaw > 0:
-            meas[0, 2] += self.rng.normal(0.0, sc.noise_yaw)
+        for i, c_ in enumerate(self.cfgs):
+            sc = c_.sensors
+            if sc.noise_pos > 0:
+                meas[i, :2] += self.rngs[i].normal(0.0, sc.noise_pos, 2)
+            if sc.noise_yaw > 0:
+                meas[i, 2] += self.rngs[i].normal(0.0, sc.noise_yaw)
         self._queue.append(meas)
 
     def measure(self) -> Array:
@@ -127,53 +266,75 @@ class PhysicsPlant:
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
         wheel, u_app, limited, _ = self.mapper(u_cmd)
-        self.wheel_cmd = wheel[0]
-        self.data.ctrl[self.act] = self.wheel_cmd
-        self.u_app = u_app
-        self.limited = bool(limited[0])
+        self.wheel_cmd, self.u_app, self.limited = wheel, u_app, limited
+        ids = np.nonzero(self.alive)[0]
+        self.stepper.set_ctrl(ids, self.act, wheel[ids])
         return u_app.copy()
 
     def advance(self, h: float) -> None:
-        from ..world.floor import apply_floor_friction
+        from ..world.floor import floor_friction_at
 
-        apply_floor_friction(self.model, self.info, float(self.data.time), self.cfg.floor)
-        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        ids = np.nonzero(self.alive)[0]
+        for i in ids:  # the floor friction schedule, written only when it changes
+            mu = floor_friction_at(float(self.state["time"][i]), self.cfgs[i].floor,
+                                   self.scenes[i].info.floor_mu)
+            if self._mu_now[i] is None or not np.array_equal(mu, self._mu_now[i]):
+                self.stepper.set_friction(int(i), self.floor_ids, mu)
+                self._mu_now[i] = mu
+        errors = self.stepper.step(ids, self.substeps)
+        for i, msg in errors.items():
+            self._kill(i, f"MuJoCo error: {msg}")
         self._read()
 
     # ------------------------------------------------------------------ records
     def d_true(self, t: float) -> Array:
-        th = self.q_true[0, 2]
-        v, w = self.u_app[0]
-        return self.q_dot - np.array([[v * np.cos(th), v * np.sin(th), w]])
+        th = self.q_true[:, 2]
+        v, w = self.u_app[:, 0], self.u_app[:, 1]
+        return self.q_dot - np.column_stack([v * np.cos(th), v * np.sin(th), w])
 
     def extras(self) -> dict[str, Array]:
         r = self.info.wheel_radius
         rw = r * self.wheel_speed
-        v_w = self.v_body[0] - self.yaw_rate * self.y_w
+        v_w = self.v_body[:, :1] - self.yaw_rate[:, None] * self.y_w
         slip = (rw - v_w) / np.maximum(np.maximum(np.abs(rw), np.abs(v_w)), 0.05)
-        w_app = self.u_app[0, 1]
-        ratio = self.yaw_rate / w_app if abs(w_app) > 0.1 else np.nan
-        sat = self.limited or bool(np.any(np.abs(self.torque) >= 0.99 * self.torque_limit))
+        w_app = self.u_app[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.abs(w_app) > 0.1, self.yaw_rate / w_app, np.nan)
+        sat = self.limited | np.any(np.abs(self.torque) >= 0.99 * self.torque_limit[:, None],
+                                    axis=1)
         out = {
             "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd, "slip_long": slip,
-            "lateral_vel": self.v_body[1], "yaw_rate_ratio": ratio, "torque": self.torque,
-            "saturated": float(sat), "q_true": self.q_true[0], "qpos": self.data.qpos.copy(),
+            "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio, "torque": self.torque,
+            "saturated": sat.astype(float), "q_true": self.q_true, "qpos": self.state["qpos"],
         }
         if self.info.n_trolleys:
-            out["trolley_xy"] = self.data.xpos[np.asarray(self.info.trolley_body_ids), :2]
-        return {k: np.asarray(v, dtype=float)[None] for k, v in out.items()}  # batch axis
+            out["trolley_xy"] = self.state["xpos"][:, np.asarray(self.info.trolley_body_ids), :2]
+        return out
 
-    def fault(self) -> str | None:
-        d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return "non-finite state"
-        grew = d.warning.number - self._warn0
-        for w, text in WARNINGS.items():
-            if grew[int(w)] > 0:
-                return f"MuJoCo warning: {text}"
-        zz = d.xmat[self.info.base_body_id].reshape(3, 3)[2, 2]
-        if zz < 0.5:
-            return f"robot flipped (base tilt {np.degrees(np.arccos(np.clip(zz, -1, 1))):.0f} deg)"
-        if d.xpos[self.info.base_body_id, 2] > 0.5:
-            return "robot left the floor"
-        return None
+    def _kill(self, i: int, message: str) -> None:
+        if self.alive[i]:
+            self.alive[i] = False
+            self.faults[i] = message
+
+    def fault(self) -> list[str | None]:
+        """Per-simulation fault message of this tick (``None`` = healthy); dead ones stay."""
+        s = self.state
+        finite = np.all(np.isfinite(s["qpos"]), axis=1) & np.all(np.isfinite(s["qvel"]), axis=1)
+        grew = s["warnings"] - self._warn0
+        zz = s["base_xmat"][:, 8]
+        for i in np.nonzero(self.alive)[0]:
+            if not finite[i]:
+                self._kill(i, "non-finite state")
+                continue
+            for w, text in WARNINGS.items():
+                if grew[i, w] > 0:
+                    self._kill(i, f"MuJoCo warning: {text}")
+                    break
+            if not self.alive[i]:
+                continue
+            if zz[i] < 0.5:
+                tilt = np.degrees(np.arccos(np.clip(zz[i], -1, 1)))
+                self._kill(i, f"robot flipped (base tilt {tilt:.0f} deg)")
+            elif s["base_xpos"][i, 2] > 0.5:
+                self._kill(i, "robot left the floor")
+        return list(self.faults)
