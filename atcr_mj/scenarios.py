@@ -148,7 +148,7 @@ def polyline_with_arcs(corners: list[tuple[float, float]], radius: float,
         u1, u2 = (b - a) / np.linalg.norm(b - a), (c - b) / np.linalg.norm(c - b)
         turn = np.arctan2(u1[0] * u2[1] - u1[1] * u2[0], u1 @ u2)
         d = radius * np.tan(abs(turn) / 2)
-        p_in, p_out = b - u1 * d, b + u2 * d
+        p_in = b - u1 * d
         pts += list(np.linspace(pts[-1], p_in, max(2, int(np.linalg.norm(p_in - pts[-1]) /
                                                          step)))[1:])
         n = np.array([-u1[1], u1[0]]) * np.sign(turn)
