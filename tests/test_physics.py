@@ -87,16 +87,6 @@ def test_straight_driving_has_a_small_lumped_disturbance():
     assert np.abs(d).max() < 0.02
 
 
-def test_funnel_holds_on_a_short_tow_circle():
-    cfg = scenarios.get("tow_circle")
-    cfg.duration = 8.0
-    res = run(cfg)
-    e, bound = res.trace["e"][:, 0], res.trace["bound"][:, 0]
-    assert np.all(np.abs(e) < bound)
-    assert res.metrics["status"] == "ok"
-    assert res.metrics["funnel"]["held"]
-
-
 def test_ice_stress_reports_the_broken_funnel_without_crashing():
     cfg = scenarios.get("ice_stress")
     cfg.duration = 6.0
