@@ -68,6 +68,7 @@ class FunnelState:
     r: Array
     margin: Array
     violated: Array
+    clipped: Array
 
 
 class Funnel:
@@ -104,11 +105,13 @@ class Funnel:
         er = self.eps * rho
         r_raw = e / er
         violated = np.abs(r_raw) >= 1.0
-        r = np.clip(np.nan_to_num(r_raw, nan=0.0), -self.r_max, self.r_max)
+        r_f = np.nan_to_num(r_raw, nan=0.0)
+        clipped = np.abs(r_f) >= self.r_max
+        r = np.clip(r_f, -self.r_max, self.r_max)
         ec = r * er
         den = er**2 - ec**2
         eta = np.arctanh(r)
         Lam = er / den
         Phi = -self.eps * rho_dot * ec / den
         margin = 1.0 - np.abs(r_raw)
-        return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated)
+        return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated, clipped)

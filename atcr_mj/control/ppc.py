@@ -109,6 +109,8 @@ class PPC:
         rho_dot, rho_ddot = fs.rho_dot[:2], F.rho_ddot(t)[:2]
         ec = fs.r[:, :2] * eps * rho
         ed = (-Phi - H) / Lam if e_dot is None else e_dot
+        # where the exit policy clips, the law sees e_c = ±r_max ε ρ(t): ė_c = e_c ρ̇ / ρ
+        ed = np.where(fs.clipped[:, :2], ec * rho_dot / rho, ed)
         d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
         L = 1.0 / Lam
         L_dot = eps * rho_dot - 2 * ec * ed / (eps * rho) + ec**2 * rho_dot / (eps * rho**2)
