@@ -1,7 +1,8 @@
 """``atcr-mj``: the command-line front end. Thin: it parses, then calls the Python API.
 
 Exit codes: 0 success (also ``funnel_violated`` unless ``--strict``), 1 ``funnel_violated``
-with ``--strict``, 2 bad input (one line on stderr, nothing written), 3 ``diverged``.
+with ``--strict``, 2 bad input (one line on stderr, nothing written), 3 ``diverged`` (a fault
+in the simulation; metrics.json and trace.npz are still written). See docs/exit-codes.md.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 def resolve(args: argparse.Namespace):
     """Scenario + CLI options + ``--set`` → a validated config (raises ConfigError)."""
     cfg = scenarios.get(args.scenario)
-    if args.engine == "mujoco" and cfg.engine != "mujoco":
+    if args.engine in ("mujoco", "batch") and cfg.engine == "kinematic":
         scenarios.use_physics(cfg)  # the 100 Hz gain set, before the user's --set
     for name in ("engine", "controller", "observer", "seed"):
         val = getattr(args, name, None)
@@ -79,7 +80,11 @@ def _exit_code(statuses: list[str], strict: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run the command; returns the exit code (see the module docstring, docs/exit-codes.md)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2, one line printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     try:
         if args.cmd == "list":
             for name, fn in sorted(scenarios.REGISTRY.items()):
@@ -123,8 +128,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"-> {out}")
         return _exit_code([r.metrics["status"] for r in results.values()], args.strict)
     except ConfigError as exc:
-        sys.stderr.write(f"atcr-mj: error: {exc}\n")
+        sys.stderr.write(f"atcr-mj: error: {_one_line(str(exc))}\n")
         return EXIT_BAD_INPUT
+
+
+def _one_line(text: str) -> str:
+    return " ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
 if __name__ == "__main__":

@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import json
 import math
 import types
 import typing
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from .control.asmdob import ASMDOBConfig
 from .control.baselines import PIDConfig, SMCConfig
@@ -263,37 +267,100 @@ def parse_set(items: list[str]) -> list[tuple[str, str]]:
 
 # ----------------------------------------------------------------------------- validation
 
+# Leaves that may hold these non-finite values (everything else must be a finite number).
+_INF_OK = ("limits.v_max", "limits.w_max")
+_NAN_OK = ("initial.theta",)
+
+
+@functools.lru_cache(maxsize=1)
+def physics_dt() -> float:
+    """The physics step of ``models/atcr.xml`` (``<option timestep>``), read once, no compile."""
+    from .world.robot import ROBOT_XML
+
+    opt = ET.parse(ROBOT_XML).getroot().find("option")
+    ts = opt.get("timestep") if opt is not None else None
+    return float(ts) if ts is not None else 0.002  # MuJoCo's default timestep
+
+
+@functools.lru_cache(maxsize=1)
+def trolley_parts_mass() -> float:
+    """Mass of a trolley's wheels and forks (``cfg.trolley.mass`` must exceed it + 0.5 kg)."""
+    import mujoco
+
+    from .world.trolleys import TROLLEY_XML
+
+    spec = mujoco.MjSpec.from_file(str(TROLLEY_XML))  # parse only, never compiled
+    return float(sum(g.mass for b in spec.bodies if b.name != "frame" for g in b.geoms))
+
 
 def _choice(key: str, value: str, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
         raise ConfigError(key, f"unknown value {value!r}; allowed: {', '.join(allowed)}")
 
 
-def _positive(key: str, value: float) -> None:
+def _positive(key: str, value: float, unit: str = "") -> None:
     if not (value > 0 and math.isfinite(value)):
-        raise ConfigError(key, f"must be > 0, got {value}")
+        raise ConfigError(key, f"must be > 0{unit}, got {value}")
 
 
-def validate(cfg: ScenarioConfig) -> ScenarioConfig:
-    """Check ranges; raise :class:`ConfigError` naming the field and the allowed values."""
-    _choice("engine", cfg.engine, ENGINES)
-    _choice("controller", cfg.controller, CONTROLLERS)
-    _choice("observer", cfg.observer, OBSERVERS)
-    _choice("reference.kind", cfg.reference.kind, REFERENCES)
-    for k in ("ppc.phi_dot", "pid.phi_dot", "smc.phi_dot"):
-        sect, name = k.split(".")
-        _choice(k, getattr(getattr(cfg, sect), name), ("analytic", "filter"))
-    _positive("duration", cfg.duration)
+def _nonneg(key: str, value: float, what: str = "") -> None:
+    if not value >= 0:
+        raise ConfigError(key, f"must be >= 0{what}, got {value}")
+
+
+def _friction(key: str, value: float) -> None:
+    _nonneg(key, value, " (a friction coefficient)")
+
+
+def _open_unit(key: str, value: float) -> None:
+    if not 0 < value < 1:
+        raise ConfigError(key, f"must be in (0, 1), got {value}")
+
+
+def _flat(v: Any) -> list:
+    if isinstance(v, (list, tuple)):
+        return [x for item in v for x in _flat(item)]
+    return [v]
+
+
+def _finite(cfg: ScenarioConfig) -> None:
+    """No NaN or infinity where a number is needed (``--set floor.mu=nan`` and the like)."""
+    for key, _, _, val in leaves(cfg):
+        for x in _flat(val):
+            if not isinstance(x, float) or math.isfinite(x):
+                continue
+            if math.isnan(x) and key not in _NAN_OK:
+                raise ConfigError(key, "must be a finite number, got nan")
+            if math.isinf(x) and key not in _INF_OK:
+                raise ConfigError(key, f"must be a finite number, got {x}")
+
+
+def _rows(key: str, rows: list[list[float]], width: int, layout: str) -> None:
+    for i, r in enumerate(rows):
+        if len(r) != width:
+            raise ConfigError(key, f"row {i} must be {layout}, got {r}")
+
+
+def _check_steps(cfg: ScenarioConfig) -> None:
     if cfg.control_dt < 0:
         raise ConfigError("control_dt", f"must be > 0 (or 0 for the engine default), got "
                           f"{cfg.control_dt}")
-    _positive("plant_dt", cfg.plant_dt)
+    _positive("plant_dt", cfg.plant_dt, " s")
     h = cfg.h
     if cfg.engine == "kinematic":
-        ratio = h / cfg.plant_dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ConfigError("control_dt", f"must be a whole multiple of plant_dt={cfg.plant_dt}"
-                              f", got {h}")
+        step, name = cfg.plant_dt, "plant_dt"
+    else:
+        step, name = physics_dt(), "the physics step (models/atcr.xml)"
+    ratio = h / step
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError("control_dt", f"must be a whole multiple of {name} = {step:g} s "
+                          f"(e.g. {step * max(1, round(ratio)):g}), got {h:g}")
+    if int(round(cfg.duration / h)) < 1:
+        raise ConfigError("duration", f"must be at least one control period ({h:g} s), got "
+                          f"{cfg.duration}")
+
+
+def _check_funnel(cfg: ScenarioConfig) -> None:
     f = cfg.funnel
     for i, ax in enumerate("x y theta".split()):
         if not 0 < f.eps[i] <= 1:
@@ -307,31 +374,164 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
             raise ConfigError("funnel.k_rho", f"must be > 0, got {f.k_rho[i]} ({ax})")
     if not 0 < f.r_max < 1:
         raise ConfigError("funnel.r_max", f"must be in (0, 1), got {f.r_max}")
+
+
+def _check_gains(cfg: ScenarioConfig) -> None:
+    h = cfg.h
+    p = cfg.ppc
     for name in ("k1", "k2", "k3", "k3_theta", "phi_dot_tau", "eta_floor"):
-        _positive(f"ppc.{name}", getattr(cfg.ppc, name))
-    if not 0 < cfg.ppc.p < 1:
-        raise ConfigError("ppc.p", f"must be in (0, 1), got {cfg.ppc.p}")
+        _positive(f"ppc.{name}", getattr(p, name))
+    for name in ("k1_theta", "k2_theta", "delta"):  # 0 = "same as k1/k2" / exact sgn
+        _nonneg(f"ppc.{name}", getattr(p, name))
+    _open_unit("ppc.p", p.p)
     a = cfg.asmdob
     for name in ("c1", "c2", "kd", "lambda0", "lambda1", "lambda2", "lambda3"):
         _positive(f"asmdob.{name}", getattr(a, name))
-    if not 0 < a.alpha1 < 1:
-        raise ConfigError("asmdob.alpha1", f"must be in (0, 1), got {a.alpha1}")
+    _open_unit("asmdob.alpha1", a.alpha1)
     if a.c1 * h >= 2:
         raise ConfigError("asmdob.c1", f"explicit Euler needs c1*h < 2: c1 < {2 / h:g} at "
                           f"control_dt={h}, got {a.c1}")
-    _positive("eso.omega_o", cfg.eso.omega_o)
     for k in ("ks", "delta"):
-        if getattr(a, k) < 0:
-            raise ConfigError(f"asmdob.{k}", f"must be >= 0, got {getattr(a, k)}")
+        _nonneg(f"asmdob.{k}", getattr(a, k))
+    _positive("eso.omega_o", cfg.eso.omega_o)
     for sect, names in (("pid", ("kp", "ki", "kd", "kp_theta", "ki_theta", "kd_theta")),
                         ("smc", ("lam", "k", "K", "K_theta", "delta"))):
         for name in names:
-            if getattr(getattr(cfg, sect), name) < 0:
-                raise ConfigError(f"{sect}.{name}", "must be >= 0, got "
-                                  f"{getattr(getattr(cfg, sect), name)}")
-    if cfg.reference.kind == "waypoints" and len(cfg.reference.waypoints) < 2:
-        raise ConfigError("reference.waypoints", "needs at least two [x, y] points")
-    _positive("reference.speed", cfg.reference.speed)
-    if cfg.reference.ramp < 0:
-        raise ConfigError("reference.ramp", f"must be >= 0 s, got {cfg.reference.ramp}")
+            _nonneg(f"{sect}.{name}", getattr(getattr(cfg, sect), name))
+    for name in ("tau_d", "i_max", "phi_dot_tau"):
+        _positive(f"pid.{name}", getattr(cfg.pid, name))
+    _positive("smc.phi_dot_tau", cfg.smc.phi_dot_tau)
+
+
+def _check_reference(cfg: ScenarioConfig) -> None:
+    r = cfg.reference
+    _positive("reference.speed", r.speed, " m/s")
+    _nonneg("reference.ramp", r.ramp, " s")
+    if r.kind == "circle":
+        _positive("reference.radius", r.radius, " m")
+    elif r.kind == "lemniscate":
+        _positive("reference.size", r.size, " m")
+    else:
+        _rows("reference.waypoints", r.waypoints, 2, "[x, y]")
+        if len(r.waypoints) < 2:
+            raise ConfigError("reference.waypoints", "needs at least two [x, y] points, got "
+                              f"{len(r.waypoints)}")
+        _positive("reference.accel", r.accel, " m/s^2")
+        _nonneg("reference.lat_accel", r.lat_accel, " m/s^2 (0 = no limit)")
+    d = cfg.disturbance
+    _rows("disturbance.sines", d.sines, 4, "[channel, amplitude, omega, phase]")
+    for i, row in enumerate(d.sines):
+        if row[0] not in (0, 1, 2):
+            raise ConfigError("disturbance.sines", f"row {i}: channel must be 0, 1 or 2, got "
+                              f"{row[0]:g}")
+    for i, s in enumerate(d.noise_std):
+        _nonneg("disturbance.noise_std", s, f" per channel (channel {i})")
+    _positive("disturbance.noise_band_hz", d.noise_band_hz, " Hz")
+    for ax in ("v_max", "w_max"):
+        if not getattr(cfg.limits, ax) > 0:
+            raise ConfigError(f"limits.{ax}", f"must be > 0 (inf = no limit), got "
+                              f"{getattr(cfg.limits, ax)}")
+
+
+def _check_physics(cfg: ScenarioConfig) -> None:
+    """World parameters (checked for every engine: a kinematic config may be switched)."""
+    from .world.floor import check_patches
+    from .world.trolleys import MAX_TROLLEYS
+
+    n = cfg.trolleys
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= MAX_TROLLEYS:
+        raise ConfigError("trolleys", f"must be an integer in [0, {MAX_TROLLEYS}], got {n}")
+    fl = cfg.floor
+    _friction("floor.mu", fl.mu)
+    _friction("floor.mu_step_value", fl.mu_step_value)
+    _positive("floor.size", fl.size, " m")
+    _rows("floor.patches", fl.patches, 5, "[x0, y0, x1, y1, mu]")
+    for i, patch in enumerate(fl.patches):
+        if not patch[4] >= 0:
+            raise ConfigError("floor.patches", f"patch {i}: mu must be >= 0 (a friction "
+                              f"coefficient), got {patch[4]}")
+    try:
+        check_patches(fl.patches, fl.size)
+    except ValueError as exc:
+        raise ConfigError("floor.patches", str(exc)) from None
+    ro = cfg.robot
+    _friction("robot.wheel_friction", ro.wheel_friction)
+    for name, unit in (("mass", " kg"), ("wheel_kv", " N*m*s/rad"), ("wheel_torque_limit",
+                       " N*m"), ("wheel_speed_limit", " rad/s")):
+        _positive(f"robot.{name}", getattr(ro, name), unit)
+    _nonneg("robot.wheel_damping", ro.wheel_damping, " N*m*s/rad")
+    tr = cfg.trolley
+    _friction("trolley.caster_friction", tr.caster_friction)
+    for name in ("rolling_resistance", "caster_damping", "swivel_damping"):
+        _nonneg(f"trolley.{name}", getattr(tr, name))
+    for name in ("tether_length", "hitch_length"):
+        _positive(f"trolley.{name}", getattr(tr, name), " m")
+    if len(tr.rope_solref) != 2:
+        raise ConfigError("trolley.rope_solref", "must be 2 numbers [timeconst, dampratio], "
+                          f"got {list(tr.rope_solref)}")
+    if n > 0:
+        least = trolley_parts_mass() + 0.5
+        if not tr.mass > least:
+            raise ConfigError("trolley.mass", f"must be > {least:g} kg (wheels and forks + "
+                              f"0.5 kg frame), got {tr.mass}")
+    mp = cfg.mapper
+    _nonneg("mapper.track_factor", mp.track_factor, " (0 = from the calibration)")
+    _positive("mapper.wheel_accel_max", mp.wheel_accel_max, " rad/s^2")
+    _nonneg("mapper.wheel_speed_max", mp.wheel_speed_max, " rad/s (0 = the robot's limit)")
+    se = cfg.sensors
+    _nonneg("sensors.noise_pos", se.noise_pos, " m")
+    _nonneg("sensors.noise_yaw", se.noise_yaw, " rad")
+    _nonneg("sensors.latency", se.latency, " control ticks")
+
+
+def _check_initial(cfg: ScenarioConfig) -> None:
+    """``e(0) = q(0) − q_d(0)`` must start inside the funnel on x and y (``|e_i| < ε_i ρ_i0``).
+
+    The heading is not checked: its error is taken against the controller's first command
+    ``φ(0)``, not the path direction, and ``initial.theta = nan`` aligns it exactly.
+    """
+    from .factory import make_reference
+
+    try:
+        p = make_reference(cfg).sample(0.0).p
+    except ValueError as exc:
+        raise ConfigError("reference.waypoints", str(exc)) from None
+    f = cfg.funnel
+    for i, ax in enumerate("xy"):
+        pd = float(np.asarray(p).reshape(-1, 2)[0, i])
+        e = getattr(cfg.initial, ax) - pd
+        bound = f.eps[i] * f.rho0[i]
+        if not abs(e) < bound:
+            raise ConfigError(
+                f"initial.{ax}",
+                f"starts outside the funnel by {abs(e) - bound:.4g} m: |e_{ax}(0)| = "
+                f"{abs(e):.4g} >= eps*rho0 = {bound:.4g} (reference {ax}_d(0) = {pd:.4g}); "
+                f"allowed: {ax} in ({pd - bound:.4g}, {pd + bound:.4g}), or widen funnel.rho0")
+
+
+def validate(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Check ranges; raise :class:`ConfigError` naming the field and the allowed values.
+
+    Nothing is compiled or simulated: the physics step is read from ``models/atcr.xml``.
+    """
+    _choice("engine", cfg.engine, ENGINES)
+    _choice("controller", cfg.controller, CONTROLLERS)
+    _choice("observer", cfg.observer, OBSERVERS)
+    _choice("reference.kind", cfg.reference.kind, REFERENCES)
+    for k in ("ppc.phi_dot", "pid.phi_dot", "smc.phi_dot"):
+        sect, name = k.split(".")
+        _choice(k, getattr(getattr(cfg, sect), name), ("analytic", "filter"))
+    if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
+        raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
+    _finite(cfg)
+    _positive("duration", cfg.duration, " s")
+    _check_steps(cfg)
+    if not cfg.steady_from >= 0:
+        raise ConfigError("steady_from", f"must be >= 0 s, got {cfg.steady_from}")
+    _positive("settle_tol", cfg.settle_tol)
+    _check_funnel(cfg)
+    _check_gains(cfg)
+    _check_reference(cfg)
+    _check_physics(cfg)
+    _check_initial(cfg)
     return cfg

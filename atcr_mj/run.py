@@ -8,8 +8,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,8 +71,38 @@ def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
     observer = make_observer(cfg)
     q0 = initial_state(cfg, controller, reference)
     plant = make_plant(cfg)
-    return closed_loop(plant, controller, observer, reference, funnel, cfg.duration, cfg.h, q0,
-                       progress=progress)
+    trace = closed_loop(plant, controller, observer, reference, funnel, cfg.duration, cfg.h, q0,
+                        progress=progress)
+    trace.meta["model_sha256"] = model_hashes(plant)[0]
+    return trace
+
+
+def model_hashes(plant) -> list[str | None]:
+    """sha256 of each simulation's compiled scene (its MJCF from ``MjSpec.to_xml``).
+
+    ``None`` for the kinematic plant (no model; its config hash is in the provenance).
+    """
+    scenes = getattr(plant, "scenes", None)
+    if not scenes:
+        return [None] * plant.n
+    return [hashlib.sha256(s.spec.to_xml().encode()).hexdigest() for s in scenes]
+
+
+def provenance(cfg: ScenarioConfig, trace: Trace) -> dict:
+    """Versions of the software and hashes of the model and config that produced a run."""
+    import mujoco
+
+    from . import __version__
+
+    cfg_text = json.dumps(to_dict(cfg), sort_keys=True, allow_nan=True)
+    return {
+        "atcr_mj": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "model_sha256": trace.meta.get("model_sha256"),
+        "config_sha256": hashlib.sha256(cfg_text.encode()).hexdigest(),
+    }
 
 
 # Config keys that may differ between the simulations of one batch: they change the plant,
@@ -118,9 +150,12 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
         plant = PhysicsPlant(group, stepper="batch", nthread=nthread)
         trace = closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h,
                             q0, progress=progress)
+        hashes = model_hashes(plant)
         wall = (time.perf_counter() - t0) / len(ids)
         for j, i in enumerate(ids):
-            out[i] = (trace.run(j), wall)
+            sub = trace.run(j)
+            sub.meta["model_sha256"] = hashes[j]
+            out[i] = (sub, wall)
     return out  # type: ignore[return-value]
 
 
@@ -137,10 +172,25 @@ def evaluate(cfg: ScenarioConfig, trace: Trace, wall_time: float) -> dict:
         "realtime_factor": (m["duration_s"] / wall_time) if wall_time > 0 else None,
     }
     if trace.fault:
-        result["fault"] = {"message": trace.fault, "time_s": trace.fault_time,
-                           "last_state": trace["q"][-1, 0].tolist() if len(trace.t) else None}
+        result["fault"] = fault_record(trace)
+    result["provenance"] = provenance(cfg, trace)
     result["config"] = to_dict(cfg)
     return result
+
+
+def fault_record(trace: Trace) -> dict:
+    """What ended a diverged run: the message, when, and the last finite recorded state.
+
+    ``time_s`` is the end of the control period in which the fault was detected; the last
+    state is the ground-truth pose ``[x, y, θ]`` (physics) or the measured one (kinematic) of
+    the last recorded tick, at ``last_state_time_s``.
+    """
+    q = trace["q_true"] if "q_true" in trace.data else trace["q"]
+    ok = np.nonzero(np.all(np.isfinite(q[:, 0]), axis=1))[0]
+    last = int(ok[-1]) if len(ok) else None
+    return {"message": trace.fault, "time_s": trace.fault_time,
+            "last_state": q[last, 0].tolist() if last is not None else None,
+            "last_state_time_s": float(trace.t[last]) if last is not None else None}
 
 
 def run(
@@ -174,7 +224,16 @@ def write_outputs(res: RunResult, render: bool) -> None:
     res.trace.save(out / "trace.npz")
     write_json(out / "metrics.json", res.metrics)
     if render:
-        render_outputs(res.trace, res.config, res.metrics, out)
+        if res.metrics["status"] != "diverged":
+            render_outputs(res.trace, res.config, res.metrics, out)
+            return
+        try:  # a diverged trace may be a few ticks long: its figures are a bonus
+            render_outputs(res.trace, res.config, res.metrics, out)
+        except Exception as exc:  # metrics.json and trace.npz are already written
+            import sys
+
+            sys.stderr.write(f"atcr-mj: warning: no figures for the diverged run: "
+                             f"{type(exc).__name__}: {exc}\n")
 
 
 def render_outputs(trace: Trace, cfg: ScenarioConfig, metrics: dict, out: Path) -> None:

@@ -85,7 +85,8 @@ def closed_loop(
         out = controller(t, q, ref, d_hat, d_hat_dot)
         u_app = plant.apply(out.u, t)
         rec.put(
-            k, t=t, q=q, p_ref=ref.p, v_ref=ref.v, phi=out.phi, e=out.e, u=out.u,
+            k, t=t, q=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
+            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=out.e, u=out.u,
             u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
             rho=funnel.rho(t), bound=funnel.bound(t), extras=plant.extras(),
         )

@@ -59,6 +59,12 @@ WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
 
+_WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
+    int(mujoco.mjtWarning.mjWARN_BADQACC): "dof",
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): "dof",
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): "qpos index",
+}
+
 
 def yaw_of_quat(q: Array) -> Array:
     """Yaw of quaternions ``[w, x, y, z]`` (…, 4)."""
@@ -101,6 +107,7 @@ class DataStepper:
             "base_xmat": np.stack([x.xmat[self.base] for x in d]),
             "xpos": np.stack([x.xpos for x in d]),
             "warnings": np.stack([x.warning.number for x in d]),
+            "warning_info": np.stack([x.warning.lastinfo for x in d]),
             "time": np.array([x.time for x in d]),
         }
 
@@ -147,6 +154,7 @@ class BatchStepper:
             "base_xmat": f["xmat"][:, self.base].copy(),
             "xpos": f["xpos"].copy(),
             "warnings": np.asarray(self.batch.warning)[..., 1].copy(),
+            "warning_info": np.asarray(self.batch.warning)[..., 0].copy(),
             "time": f["time"].copy(),
         }
 
@@ -328,7 +336,9 @@ class PhysicsPlant:
                 continue
             for w, text in WARNINGS.items():
                 if grew[i, w] > 0:
-                    self._kill(i, f"MuJoCo warning: {text}")
+                    where = _WARNING_INFO.get(w, "info")
+                    self._kill(i, f"MuJoCo warning: {text} ({where} "
+                                  f"{int(s['warning_info'][i, w])})")
                     break
             if not self.alive[i]:
                 continue
