@@ -31,6 +31,7 @@ from .control.funnel import FunnelConfig
 from .control.mapper import MapperConfig
 from .control.ppc import PPCConfig
 from .errors import ConfigError
+from .render.video import VideoConfig
 from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.trolleys import TrolleyConfig
@@ -120,6 +121,7 @@ class ScenarioConfig:
     trolley: TrolleyConfig = field(default_factory=TrolleyConfig)
     floor: FloorConfig = field(default_factory=FloorConfig)
     mapper: MapperConfig = field(default_factory=MapperConfig)
+    video: VideoConfig = field(default_factory=VideoConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     @property
@@ -268,7 +270,7 @@ def parse_set(items: list[str]) -> list[tuple[str, str]]:
 # ----------------------------------------------------------------------------- validation
 
 # Leaves that may hold these non-finite values (everything else must be a finite number).
-_INF_OK = ("limits.v_max", "limits.w_max")
+_INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
 _NAN_OK = ("initial.theta",)
 
 
@@ -524,6 +526,12 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
     _finite(cfg)
+    try:
+        cfg.video.validate()
+    except ValueError as exc:
+        field_ = "video.camera" if "camera" in str(exc) else (
+            "video.fps" if "fps" in str(exc) else "video.width")
+        raise ConfigError(field_, str(exc)) from None
     _positive("duration", cfg.duration, " s")
     _check_steps(cfg)
     if not cfg.steady_from >= 0:

@@ -243,7 +243,7 @@ def render_outputs(trace: Trace, cfg: ScenarioConfig, metrics: dict, out: Path) 
 
     figures = plots.run_figures(trace, cfg, out)
     try:
-        render_video(trace, cfg, out / "video.mp4")
+        render_video(trace, cfg, out / "video.mp4", cfg.video)
     except RenderUnavailable as exc:  # figures and report are still useful without GL
         import sys
 

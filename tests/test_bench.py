@@ -1,0 +1,52 @@
+"""``atcr-mj bench`` with tiny settings: it runs and writes its JSON (no timing assertions)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from atcr_mj.bench import configs, naive_loop, run_bench
+from atcr_mj.cli import main
+
+RATIOS = ("closed_loop_over_bare", "naive_over_closed_loop", "thread_speedup",
+          "single_run_overhead")
+TIMINGS = ("bare_batch", "closed_loop", "naive_loop", "bare_batch_1thread",
+           "single_run_harness", "single_run_bare")
+
+
+def test_bench_cli_writes_ratios_timings_and_config(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    rc = main(["bench", "--nsim", "2", "--seconds", "0.2", "--repeats", "1", "--json", str(out),
+               "--render-frames", "3"])
+    assert rc == 0
+    res = json.loads(out.read_text())
+    for key in RATIOS:
+        val = res["ratios"][key]
+        assert isinstance(val, float) and math.isfinite(val) and val > 0, key
+    for key in TIMINGS:
+        t = res["timings"][key]
+        assert len(t["loop_s"]) == 1 and len(t["setup_s"]) == 1
+        assert t["median_loop_s"] > 0 and math.isfinite(t["median_loop_s"])
+    cfg = res["config"]
+    assert cfg["nsim"] == 2 and cfg["seconds"] == 0.2 and cfg["repeats"] == 1
+    assert cfg["mujoco"] and cfg["cpu_count"] >= 1 and cfg["substeps"] == 5
+    assert cfg["ticks"] == 20 and cfg["physics_steps"] == 2 * 20 * 5
+    assert "available" in res["render"]
+    assert "closed_loop_over_bare" in capsys.readouterr().out
+
+
+def test_bench_api_without_render():
+    res = run_bench(nsim=2, seconds=0.1, repeats=1, render=False, closed_loop_threads=False)
+    assert set(RATIOS) <= set(res["ratios"]) and res["render"]["available"] is False
+    assert res["timings"]["closed_loop"]["diverged"] == 0
+
+
+def test_bench_configs_spread_friction_and_validate_settings():
+    cfgs = configs(3, 0.5)
+    assert [c.floor.mu for c in cfgs] == pytest.approx([0.3, 0.6, 0.9])
+    assert all(c.trolleys == 3 and c.duration == 0.5 for c in cfgs)
+    assert naive_loop(cfgs[:1])["loop"] > 0
+    with pytest.raises(ValueError):
+        run_bench(nsim=0)
