@@ -50,15 +50,17 @@ class Trace:
         return tr
 
     def put(self, k: int, t: float, extras: dict[str, Array], **values: Array) -> None:
+        """Record tick ``k``; a value without the batch axis (``rho``, ``bound``) is broadcast."""
         self.t[k] = t
-        for name, val in {**values, **extras}.items():
-            arr = np.asarray(val, dtype=float)
-            if arr.ndim == 0 or (name in ("rho", "bound") and arr.ndim == 1):
-                arr = np.broadcast_to(arr, (self._n,) + arr.shape)
-            buf = self.data.get(name)
-            if buf is None:
-                buf = self.data[name] = np.full((self._K,) + arr.shape, np.nan)
-            buf[k] = arr
+        for group in (values, extras):
+            for name, val in group.items():
+                buf = self.data.get(name)
+                if buf is None:
+                    arr = np.asarray(val, dtype=float)
+                    if arr.ndim == 0 or (name in ("rho", "bound") and arr.ndim == 1):
+                        arr = np.broadcast_to(arr, (self._n,) + arr.shape)
+                    buf = self.data[name] = np.full((self._K,) + arr.shape, np.nan)
+                buf[k] = val  # numpy broadcasts (3,) into (N, 3)
 
     def truncate(self, K: int) -> Trace:
         return Trace(self.t[:K].copy(), {k: v[:K].copy() for k, v in self.data.items()})

@@ -83,8 +83,14 @@ class Funnel:
         self.r_max = float(cfg.r_max)
 
     def _decay(self, t: float) -> Array:
-        """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``)."""
-        return np.exp(-self.k * max(float(t), 0.0))
+        """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``).
+
+        The last value is cached: a control tick asks for it several times at one ``t``.
+        """
+        t = max(float(t), 0.0)
+        if t != getattr(self, "_t_last", None):
+            self._t_last, self._decay_last = t, np.exp(-self.k * t)
+        return self._decay_last
 
     def rho(self, t: float) -> Array:
         return (self.rho0 - self.rho_inf) * self._decay(t) + self.rho_inf
@@ -99,10 +105,15 @@ class Funnel:
         """The constraint ``ε_i ρ_i(t)``, shape (3,)."""
         return self.eps * self.rho(t)
 
-    def transform(self, e: Array, t: float) -> FunnelState:
-        """``η``, ``Λ``, ``Φ`` of eq. (22) for errors ``e`` (N, 3), with the exit policy."""
-        rho, rho_dot = self.rho(t), self.rho_dot(t)
-        er = self.eps * rho
+    def transform(self, e: Array, t: float, axes: slice = slice(None)) -> FunnelState:
+        """``η``, ``Λ``, ``Φ`` of eq. (22) for errors ``e`` (N, 3), with the exit policy.
+
+        ``axes`` selects the funnel axes ``e`` holds (``slice(0, 2)``: ``e`` is (N, 2) of x, y);
+        the transform is element-wise, so a subset costs proportionally less.
+        """
+        rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
+        eps = self.eps[axes]
+        er = eps * rho
         r_raw = e / er
         violated = np.abs(r_raw) >= 1.0
         r_f = np.nan_to_num(r_raw, nan=0.0)
@@ -112,6 +123,6 @@ class Funnel:
         den = er**2 - ec**2
         eta = np.arctanh(r)
         Lam = er / den
-        Phi = -self.eps * rho_dot * ec / den
+        Phi = -eps * rho_dot * ec / den
         margin = 1.0 - np.abs(r_raw)
         return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated, clipped)

@@ -98,19 +98,18 @@ class PPC:
     ) -> tuple[Array, Array, FunnelState]:
         """Step 1: ``m`` of eq. (30) and its time derivative ``ṁ``."""
         c, F = self.cfg, self.funnel
-        e3 = np.concatenate([e_xy, np.zeros((e_xy.shape[0], 1))], axis=1)
-        fs = F.transform(e3, t)
+        fs = F.transform(e_xy, t, slice(0, 2))
         k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
-        eta, Lam, Phi = fs.eta[:, :2], fs.Lambda[:, :2], fs.Phi[:, :2]
+        eta, Lam, Phi = fs.eta, fs.Lambda, fs.Phi
         H = _H(eta, k1, k2, k3, c.p, c.delta)
         m = ref.v + (-Phi - H) / Lam - d_hat[:, :2]
         # analytic derivative along the nominal loop (identities inside the funnel)
-        eps, rho = F.eps[:2], fs.rho[:2]
-        rho_dot, rho_ddot = fs.rho_dot[:2], F.rho_ddot(t)[:2]
-        ec = fs.r[:, :2] * eps * rho
+        eps, rho = F.eps[:2], fs.rho
+        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot(t)[:2]
+        ec = fs.r * eps * rho
         ed = (-Phi - H) / Lam if e_dot is None else e_dot
         # where the exit policy clips, the law sees e_c = ±r_max ε ρ(t): ė_c = e_c ρ̇ / ρ
-        ed = np.where(fs.clipped[:, :2], ec * rho_dot / rho, ed)
+        ed = np.where(fs.clipped, ec * rho_dot / rho, ed)
         d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
         L = 1.0 / Lam
         L_dot = eps * rho_dot - 2 * ec * ed / (eps * rho) + ec**2 * rho_dot / (eps * rho**2)
@@ -128,8 +127,8 @@ class PPC:
         m, m_dot, _ = self.planar(t, e_xy, ref, d_hat, d_hat_dot, e_dot)
         v, phi, phi_dot = self.shaper(m, m_dot)
         e = np.concatenate([e_xy, wrap_angle(q[:, 2] - phi)[:, None]], axis=1)
-        fs = self.funnel.transform(e, t)
-        eta3, Lam3, Phi3 = fs.eta[:, 2], fs.Lambda[:, 2], fs.Phi[:, 2]
+        fs = self.funnel.transform(e[:, 2:], t, slice(2, 3))
+        eta3, Lam3, Phi3 = fs.eta[:, 0], fs.Lambda[:, 0], fs.Phi[:, 0]
         H3 = _H(eta3, self.k1[2], self.k2[2], self.k3[2], c.p, c.delta)
         w = phi_dot - d_hat[:, 2] + (-Phi3 - H3) / Lam3
         self.u_prev = np.stack([v, w], axis=1)

@@ -137,6 +137,9 @@ class BatchStepper:
         c[np.ix_(ids, act)] = ctrl
 
     def step(self, ids: Array, nstep: int) -> dict[int, str]:
+        if getattr(self, "_dirty", False):
+            self.batch.set_models(self.models)
+            self._dirty = False
         try:
             self.batch.step(ids=np.asarray(ids, dtype=np.int64), nstep=nstep)
         except self._error as exc:
@@ -160,7 +163,7 @@ class BatchStepper:
 
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
         self.models[i].geom_friction[geoms, 0] = mu
-        self.batch.set_models(self.models)  # the batch reads models again after an edit
+        self._dirty = True  # the batch reads the models again (once) before the next step
 
 
 # ----------------------------------------------------------------------------- plant
@@ -227,6 +230,10 @@ class PhysicsPlant:
         self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.cfgs])
         self.floor_ids = np.asarray(info.floor_geom_ids)
         self._mu_now = [None] * self.n
+        self._noisy = [i for i, c in enumerate(self.cfgs)
+                       if c.sensors.noise_pos > 0 or c.sensors.noise_yaw > 0]
+        # friction schedule: write every floor's μ once, then only at each run's step time
+        self._mu_pending = list(range(self.n))
         self.alive = np.ones(self.n, dtype=bool)
         self.faults: list[str | None] = [None] * self.n
         self._theta = q0[:, 2].astype(float).copy()
@@ -260,8 +267,8 @@ class PhysicsPlant:
         self.wheel_speed = s["qvel"][:, self.wdof]
         self.torque = s["actuator_force"][:, self.act]
         meas = self.q_true.copy()
-        for i, c_ in enumerate(self.cfgs):
-            sc = c_.sensors
+        for i in self._noisy:
+            sc = self.cfgs[i].sensors
             if sc.noise_pos > 0:
                 meas[i, :2] += self.rngs[i].normal(0.0, sc.noise_pos, 2)
             if sc.noise_yaw > 0:
@@ -283,12 +290,16 @@ class PhysicsPlant:
         from ..world.floor import floor_friction_at
 
         ids = np.nonzero(self.alive)[0]
-        for i in ids:  # the floor friction schedule, written only when it changes
-            mu = floor_friction_at(float(self.state["time"][i]), self.cfgs[i].floor,
-                                   self.scenes[i].info.floor_mu)
+        pending = []
+        for i in self._mu_pending:  # the floor friction schedule, written only when it changes
+            fc = self.cfgs[i].floor
+            mu = floor_friction_at(float(self.state["time"][i]), fc, self.scenes[i].info.floor_mu)
             if self._mu_now[i] is None or not np.array_equal(mu, self._mu_now[i]):
                 self.stepper.set_friction(int(i), self.floor_ids, mu)
                 self._mu_now[i] = mu
+            if fc.mu_step_time >= 0 and self.state["time"][i] < fc.mu_step_time:
+                pending.append(i)  # its step is still to come
+        self._mu_pending = pending
         errors = self.stepper.step(ids, self.substeps)
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
@@ -330,7 +341,9 @@ class PhysicsPlant:
         finite = np.all(np.isfinite(s["qpos"]), axis=1) & np.all(np.isfinite(s["qvel"]), axis=1)
         grew = s["warnings"] - self._warn0
         zz = s["base_xmat"][:, 8]
-        for i in np.nonzero(self.alive)[0]:
+        warned = np.any(grew[:, list(WARNINGS)] > 0, axis=1)
+        suspect = self.alive & (~finite | warned | (zz < 0.5) | (s["base_xpos"][:, 2] > 0.5))
+        for i in np.nonzero(suspect)[0]:
             if not finite[i]:
                 self._kill(i, "non-finite state")
                 continue
