@@ -1,0 +1,69 @@
+"""The Ray backend of :mod:`atcr_mj.sweep` (optional extra: ``pip install 'atcr-mj[ray]'``).
+
+Each chunk of rows is one Ray task running :func:`atcr_mj.sweep.run_chunk` with one MuJoCo
+thread; the driver streams finished chunks back (``ray.wait``) to the sweep's ``finished``
+callback, which appends them to ``rows.jsonl``. Workers must be able to import ``atcr_mj``
+(automatic on a local cluster; on a remote one install the package on every node).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+from .errors import ConfigError
+
+
+def connect(workers: int, address: str | None = None) -> bool:
+    """Start a local cluster of ``workers`` CPUs, or join ``address``; reuse an initialised
+    Ray. Returns whether this call started Ray (then :func:`shutdown` it at the end)."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    try:
+        if address:
+            ray.init(address=address, include_dashboard=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError("--address" if address else "--backend",
+                          f"cannot {'join' if address else 'start'} Ray: {msg}") from None
+    return True
+
+
+def shutdown() -> None:
+    import ray
+
+    ray.shutdown()
+
+
+def _task(cfgs: list) -> list[dict]:
+    from atcr_mj.sweep import run_chunk
+
+    return run_chunk(cfgs, nthread=1)
+
+
+def run_chunks(chunks: list[list], finished: Callable[[list, list[dict]], None]) -> None:
+    """Run ``chunks`` (lists of :class:`~atcr_mj.sweep.Row`) as Ray tasks (Ray must be
+    connected); call ``finished(chunk, metrics)`` in the driver as each one completes.
+
+    A task lost to the cluster (worker crash, after one retry) is not recorded, so a re-run
+    of the sweep retries it.
+    """
+    import ray
+
+    task = ray.remote(num_cpus=1, max_retries=1)(_task)
+    pending = {task.remote([r.cfg for r in ch]): ch for ch in chunks}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            ch = pending.pop(ref)
+            try:
+                metrics = ray.get(ref)
+            except ray.exceptions.RayError as exc:
+                sys.stderr.write(f"atcr-mj: warning: Ray lost a chunk of {len(ch)} runs "
+                                 f"({type(exc).__name__}); re-run the sweep to retry\n")
+                continue
+            finished(ch, metrics)
