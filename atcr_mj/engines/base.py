@@ -25,6 +25,7 @@ import numpy as np
 from ..control.controller import Controller
 from ..control.funnel import Funnel
 from ..control.observer import Observer
+from ..control.reference import RefSample
 from ..trace import Trace
 
 Array = np.ndarray
@@ -71,6 +72,7 @@ def closed_loop(
     length = np.full(n, K + 1)
     faults: list[str | None] = [None] * n
     bar = _progress(K + 1, progress)
+    refs = reference.sample(np.arange(K + 1) * h)  # time-only: sampled once, vectorised
     for k in range(K + 1):
         t = k * h
         bad = ~np.all(np.isfinite(q), axis=1)
@@ -81,7 +83,7 @@ def closed_loop(
             break
         q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
         d_hat, d_hat_dot = observer.update(q, u_app)
-        ref = reference.sample(t)
+        ref = RefSample(refs.p[k : k + 1], refs.v[k : k + 1], refs.a[k : k + 1])
         out = controller(t, q, ref, d_hat, d_hat_dot)
         u_app = plant.apply(out.u, t)
         rec.put(

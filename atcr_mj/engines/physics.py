@@ -97,19 +97,28 @@ class DataStepper:
         return errors
 
     def read(self) -> dict[str, Array]:
-        d = self.datas
-        return {
-            "sensordata": np.stack([x.sensordata for x in d]),
-            "qpos": np.stack([x.qpos for x in d]),
-            "qvel": np.stack([x.qvel for x in d]),
-            "actuator_force": np.stack([x.actuator_force for x in d]),
-            "base_xpos": np.stack([x.xpos[self.base] for x in d]),
-            "base_xmat": np.stack([x.xmat[self.base] for x in d]),
-            "xpos": np.stack([x.xpos for x in d]),
-            "warnings": np.stack([x.warning.number for x in d]),
-            "warning_info": np.stack([x.warning.lastinfo for x in d]),
-            "time": np.array([x.time for x in d]),
-        }
+        d, b = self.datas, self.base
+        if not hasattr(self, "_buf"):
+            x = d[0]
+            shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
+                      "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
+                      "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
+                      "warnings": x.warning.number.shape,
+                      "warning_info": x.warning.lastinfo.shape, "time": ()}
+            self._buf = {k: np.empty((len(d),) + v) for k, v in shapes.items()}
+        out = {k: v.copy() for k, v in self._buf.items()}  # fresh arrays: callers keep them
+        for i, x in enumerate(d):
+            out["sensordata"][i] = x.sensordata
+            out["qpos"][i] = x.qpos
+            out["qvel"][i] = x.qvel
+            out["actuator_force"][i] = x.actuator_force
+            out["base_xpos"][i] = x.xpos[b]
+            out["base_xmat"][i] = x.xmat[b]
+            out["xpos"][i] = x.xpos
+            out["warnings"][i] = x.warning.number
+            out["warning_info"][i] = x.warning.lastinfo
+            out["time"][i] = x.time
+        return out
 
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
         self.models[i].geom_friction[geoms, 0] = mu
