@@ -93,3 +93,28 @@ def test_ice_stress_reports_the_broken_funnel_without_crashing():
     m = run(cfg).metrics
     assert m["status"] == "funnel_violated"
     assert m["funnel"]["first_violation_s"] is not None
+
+
+def _saturating_run():
+    """The paper's circle on the physics robot: its 4 m/s start saturates the wheels."""
+    from atcr_mj.cli import build_parser, resolve
+
+    cfg = resolve(build_parser().parse_args(["run", "paper_circle", "--engine", "mujoco",
+                                             "--set", "duration=4"]))
+    return run(cfg)
+
+
+def test_observer_sees_the_applied_input_so_it_does_not_wind_up(monkeypatch):
+    """Anti-windup: with the mapper saturating most of the time, the estimate stays within
+    the true disturbance's size; fed the commanded input instead, it runs away."""
+    ok = _saturating_run()
+    assert ok.metrics["saturation_fraction"] > 0.3
+    d_true_max = np.abs(ok.trace["d_true"][:, 0]).max()
+    assert np.abs(ok.trace["d_hat"][:, 0]).max() < 1.5 * d_true_max
+
+    from atcr_mj.engines.physics import PhysicsPlant
+
+    apply = PhysicsPlant.apply
+    monkeypatch.setattr(PhysicsPlant, "apply", lambda self, u, t: (apply(self, u, t), u)[1])
+    wound = _saturating_run()
+    assert np.abs(wound.trace["d_hat"][:, 0]).max() > 3 * np.abs(ok.trace["d_hat"][:, 0]).max()
