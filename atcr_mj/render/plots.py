@@ -203,7 +203,8 @@ def _errors_funnel(trace: Trace, cfg: Any, path: Path) -> Path:
             ax.grid(alpha=0.3)
             _mark_fault(ax, trace)
             if col == 1 and late.any():
-                ax.set_xlim(t_mid, t[-1])
+                if t[-1] > t_mid:  # a run cut short (diverged at once) has no second half
+                    ax.set_xlim(t_mid, t[-1])
                 rng = _finite_range(np.abs(e[late, i]), b[late, i])
                 if rng is not None and rng[1] > 0:
                     ax.set_ylim(-1.15 * rng[1], 1.15 * rng[1])
