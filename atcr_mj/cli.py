@@ -59,10 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def resolve(args: argparse.Namespace):
     """Scenario + CLI options + ``--set`` → a validated config (raises ConfigError)."""
-    cfg = scenarios.get(args.scenario)
-    if args.engine in ("mujoco", "batch") and cfg.engine == "kinematic":
-        scenarios.use_physics(cfg)  # the 100 Hz gain set, before the user's --set
-    for name in ("engine", "controller", "observer", "seed"):
+    cfg = scenarios.with_engine(scenarios.get(args.scenario), args.engine)  # before --set
+    for name in ("controller", "observer", "seed"):
         val = getattr(args, name, None)
         if val is not None:
             setattr(cfg, name, val)
@@ -110,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
             print(help_config(cfg))
             return EXIT_OK
         progress = sys.stderr.isatty()
+        from .trace import check_out_dir
+
+        if args.out is not None:
+            check_out_dir(args.out)
         if args.cmd == "run":
             from .run import run
 

@@ -526,12 +526,15 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
     _finite(cfg)
-    try:
-        cfg.video.validate()
-    except ValueError as exc:
-        field_ = "video.camera" if "camera" in str(exc) else (
-            "video.fps" if "fps" in str(exc) else "video.width")
-        raise ConfigError(field_, str(exc)) from None
+    v = cfg.video
+    from .render.video import CAMERAS
+
+    _choice("video.camera", v.camera, CAMERAS)
+    for name in ("width", "height"):
+        val = getattr(v, name)
+        if val < 16 or val % 2:
+            raise ConfigError(f"video.{name}", f"must be an even number of pixels >= 16, got {val}")
+    _positive("video.fps", v.fps)
     _positive("duration", cfg.duration, " s")
     _check_steps(cfg)
     if not cfg.steady_from >= 0:

@@ -1,5 +1,9 @@
 """Metrics of one run, computed from its trace only (never by simulating again).
 
+All tracking errors are those of the *true* pose when the engine records one (``q_true``,
+physics runs), so that sensor noise and latency do not grade themselves; otherwise of the
+recorded ``e`` (the controller's own, measured error).
+
 * ``error.{x,y,theta}.{rms,max,mean}`` — statistics of the absolute error ``|e_i(t)|`` over
   the whole run, as in the paper's Table 1 (``e_3 = wrap(θ − φ)``).
 * ``steady_state.max_abs_xy`` — ``max_t max(|e_x|, |e_y|)`` for ``t ≥ steady_state.from_s``.
@@ -20,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .control.kinematics import wrap_angle
 from .trace import Trace
 
 AXES = ("x", "y", "theta")
@@ -30,10 +35,21 @@ def _stats(a: np.ndarray) -> dict:
     return {"rms": float(np.sqrt(np.mean(a**2))), "max": float(a.max()), "mean": float(a.mean())}
 
 
+def true_error(trace: Trace) -> np.ndarray:
+    """``[x − x_d, y − y_d, wrap(θ − φ)]`` of run 0 from the true pose, else the recorded e."""
+    if "q_true" not in trace.data:
+        return trace["e"][:, 0]
+    q = trace["q_true"][:, 0]
+    e = np.empty_like(q)
+    e[:, :2] = q[:, :2] - trace["p_ref"][:, 0]
+    e[:, 2] = wrap_angle(q[:, 2] - trace["phi"][:, 0])
+    return e
+
+
 def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
     """Metrics of run 0 of ``trace`` (see the module docstring)."""
     t = trace.t
-    e = trace["e"][:, 0]
+    e = true_error(trace)
     bound = trace["bound"][:, 0]
     out: dict = {"duration_s": float(t[-1]) if len(t) else 0.0, "ticks": int(len(t))}
     out["error"] = {ax: _stats(e[:, i]) for i, ax in enumerate(AXES)}

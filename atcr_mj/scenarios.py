@@ -88,6 +88,15 @@ def use_physics(cfg: ScenarioConfig) -> ScenarioConfig:
     return cfg
 
 
+def with_engine(cfg: ScenarioConfig, engine: str | None) -> ScenarioConfig:
+    """``--engine``: a physics engine on a kinematic scenario also takes the 100 Hz gains."""
+    if engine in ("mujoco", "batch") and cfg.engine == "kinematic":
+        use_physics(cfg)
+    if engine is not None:
+        cfg.engine = engine
+    return cfg
+
+
 def _on_path(cfg: ScenarioConfig) -> ScenarioConfig:
     """Start on the reference at rest, facing along it, with a funnel for small errors.
 

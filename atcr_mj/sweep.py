@@ -58,7 +58,7 @@ import numpy as np
 from . import scenarios
 from .config import ScenarioConfig, apply_override, coerce, leaves, parse_set, to_dict, validate
 from .errors import ConfigError
-from .trace import atomic_write
+from .trace import atomic_write, check_out_dir
 
 RENDERS = Path("renders")
 FIGURE_INTERVAL_S = 20.0  # heatmaps (~0.6 s each) re-rendered at most this often, and at the end
@@ -253,10 +253,7 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
            engine: str | None = None) -> tuple[dict, list[Row]]:
     """The spec and the validated rows of a sweep (raises ConfigError, runs nothing)."""
     base = scenarios.get(scenario)
-    if engine is not None:
-        if engine == "mujoco" and base.engine != "mujoco":
-            scenarios.use_physics(base)
-        base.engine = engine
+    scenarios.with_engine(base, engine)
     types = _key_types(base)
     fixed = {k: v if isinstance(v, str) else _text(v) for k, v in (fixed or {}).items()}
     for k, v in fixed.items():
@@ -700,6 +697,9 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
         raise ConfigError("--chunk", f"must be >= 0, got {chunk}")
     spec, rows = expand(scenario, grid, methods, repeats, seed, fixed, engine)
     out = Path(out) if out is not None else RENDERS / scenario / "sweep"
+    check_out_dir(out)
+    if nthread is not None and nthread < 0:
+        raise ConfigError("--nthread", f"must be >= 0 (0 = all threads), got {nthread}")
     _check_spec(out, spec)  # before anything is written
     n_workers = workers or os.cpu_count() or 1
     # nthread=0 is a different mujoco.batch path: measured to drift from run.run() (single
@@ -730,7 +730,8 @@ def _run(out: Path, spec: dict, rows: list[Row], backend: str, n_workers: int, n
             atomic_write(spec_path, lambda f: f.write(json.dumps(spec, indent=2).encode()))
         _repair_tail(rows_path)
         ids = {r.id for r in rows}
-        done = {k: v for k, v in read_rows(rows_path).items() if k in ids}
+        done = {k: v for k, v in read_rows(rows_path).items()
+                if k in ids and v.get("status") != "error"}  # a raised chunk is retried
         todo = [r for r in rows if r.id not in done]
         last_fig, stale = [time.monotonic()], [bool(todo)]
         bar = None

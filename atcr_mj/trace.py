@@ -106,6 +106,22 @@ class Trace:
         return cls(t, data, lengths=np.array([len(t)]))
 
 
+def check_out_dir(out: str | Path) -> None:
+    """Raise ``ConfigError("--out", …)`` unless ``out`` is, or can be created as, a folder.
+
+    Called before a run starts, so that a bad ``--out`` costs nothing and loses nothing.
+    """
+    from .errors import ConfigError
+
+    for p in (Path(out), *Path(out).parents):
+        if p.exists():
+            if not p.is_dir():
+                raise ConfigError("--out", f"{p} exists and is not a folder")
+            if not os.access(p, os.W_OK):
+                raise ConfigError("--out", f"{p} is not writable")
+            return
+
+
 def atomic_write(path: str | Path, write) -> None:
     """Call ``write(fileobj)`` on a temporary file in the same folder, then rename it."""
     path = Path(path)
@@ -114,6 +130,11 @@ def atomic_write(path: str | Path, write) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -79,3 +79,12 @@ def test_scenario_script_is_the_compare_command(tmp_path):
         assert (out / f).exists()
     assert "PPC (paper)" in (out / "table.md").read_text()
     assert (out / "ppc-asmdob" / "metrics.json").exists()
+
+
+def test_an_out_path_through_a_file_is_refused_before_running(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    rc = main(["run", "paper_circle", "--no-render", "--out", str(blocker / "run")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("atcr-mj: error: --out:") and len(err.splitlines()) == 1
+    assert blocker.read_text() == "not a folder"

@@ -3,7 +3,7 @@
 All three controllers (PPC, SMC, PID) have the paper's backstepping structure:
 
 1. shape a planar velocity command ``m = [m1, m2]`` from the x/y errors (eq. (30) for PPC);
-2. turn it into ``v = ‖m‖`` and ``φ = atan2(m2, m1)`` (eq. (31), erratum 4: ``atan2``, with
+2. turn it into ``v = ‖m‖`` and ``φ = atan2(m2, m1)`` (eq. (31), erratum: ``atan2``, with
    ``φ`` unwrapped so it is continuous);
 3. make ``θ`` track ``φ`` with an ω law that contains ``φ̇`` (eq. (34) for PPC).
 
@@ -14,7 +14,7 @@ All three controllers (PPC, SMC, PID) have the paper's backstepping structure:
 * ``filter``: a first-order dirty derivative of the unwrapped ``φ`` with time constant
   ``τ``, discretised exactly: ``φ_f⁺ = φ + (φ_f − φ) e^{−h/τ}``, ``φ̇ = (φ − φ_f)/τ``.
 
-When ``‖m‖`` is below ``m_min`` (5 cm/s) the direction is undefined (the robot is at rest at
+When ``‖m‖`` is below ``m_min`` (10 cm/s) the direction is undefined (the robot is at rest at
 the start or end of a path, say): ``φ`` is then held, ``φ̇ = 0`` and ``v`` is the projection
 ``m · [cos φ, sin φ]`` of the command on the held heading instead of ``‖m‖`` (so a robot
 that overshot its goal backs up a little instead of creeping on; deviation from eq. (31)).

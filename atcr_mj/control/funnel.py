@@ -1,6 +1,6 @@
 """Prescribed performance: the funnel ``ρ_i(t)`` and the transformed error ``η_i`` (Sec. III-B).
 
-Performance function (erratum 3 fixed: the offset is ``ρ_i∞``, not ``ρ_∞``)::
+Performance function (erratum fixed: the offset is ``ρ_i∞``, not ``ρ_∞``)::
 
     ρ_i(t) = (ρ_i0 − ρ_i∞) exp(−k_ρ,i t) + ρ_i∞,     ρ_i0 > ρ_i∞ > 0,
 
@@ -8,7 +8,7 @@ constraint ``−ε_i ρ_i(t) < e_i(t) < ε_i ρ_i(t)`` with ``0 < ε_i ≤ 1``, 
 
     η_i = ½ ln((ε_i ρ_i + e_i) / (ε_i ρ_i − e_i)) = artanh(r_i),   r_i = e_i / (ε_i ρ_i).
 
-Its derivative, eq. (22), is ``η̇ = Φ + Λ ė`` with (erratum 1 fixed: ``Λ_i`` carries ``ρ_i``)::
+Its derivative, eq. (22), is ``η̇ = Φ + Λ ė`` with (erratum fixed: ``Λ_i`` carries ``ρ_i``)::
 
     Λ_i = ε_i ρ_i / (ε_i² ρ_i² − e_i²),     φ_i = −ε_i ρ̇_i e_i / (ε_i² ρ_i² − e_i²).
 

@@ -5,14 +5,14 @@ Error ``e = q − q_d`` with ``q_d = [x_d, y_d, φ]`` and the funnel transform o
 
     m_i = ẋ_d,i + Λ_i⁻¹ [−φ_i − k1 η_i − k2 sgn^p(η_i) − k3 sgn(η_i)] − d̂_i,   i = 1, 2
 
-then ``v = ‖m‖``, ``φ = atan2(m2, m1)`` (eq. (31), erratum 4). Step 2, eq. (34)::
+then ``v = ‖m‖``, ``φ = atan2(m2, m1)`` (eq. (31), erratum: atan2). Step 2, eq. (34)::
 
     ω = φ̇ − d̂_3 + Λ_3⁻¹ [−φ_3 − k1 η_3 − k2 sgn^p(η_3) − k3' sgn(η_3)],   e_3 = wrap(θ − φ).
 
 Errata and choices (README, "Deviations"):
 
-* ``Λ_i = ε_i ρ_i / (ε_i² ρ_i² − e_i²)`` (erratum 1); eq. (28)'s last term is ``η_2 d̃_v2``
-  (erratum 2). Substituting eq. (30) into (26) actually leaves ``η_i Λ_i d̃_vi``, so the
+* ``Λ_i = ε_i ρ_i / (ε_i² ρ_i² − e_i²)`` (erratum); eq. (28)'s last term is ``η_2 d̃_v2``
+  (erratum). Substituting eq. (30) into (26) actually leaves ``η_i Λ_i d̃_vi``, so the
   robustness condition on ``k3`` is ``k3 > Λ_i |d̃_vi|``; the code does not depend on it.
 * Heading gains ``k1_theta``, ``k2_theta`` default to 0, meaning "the same as ``k1``, ``k2``"
   as in eq. (34); a faster heading loop can be set (paper notes, item 6).

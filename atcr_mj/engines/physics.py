@@ -185,6 +185,10 @@ def _check_batchable(cfgs) -> None:
             raise ValueError("simulations of one batch must share trolleys and floor patches")
         if c.h != first.h or c.robot.wheel_speed_limit != first.robot.wheel_speed_limit:
             raise ValueError("simulations of one batch must share control_dt and robot limits")
+        if (c.mapper.wheel_accel_max, c.mapper.wheel_speed_max, c.sensors.latency) != (
+                first.mapper.wheel_accel_max, first.mapper.wheel_speed_max,
+                first.sensors.latency):
+            raise ValueError("simulations of one batch must share mapper limits and latency")
 
 
 class PhysicsPlant:
