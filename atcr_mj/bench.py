@@ -330,6 +330,16 @@ def _median(xs: list[float]) -> float:
     return float(statistics.median(xs))
 
 
+def _ratios(s: dict[str, float]) -> dict[str, float]:
+    """The four ratios of the issue from one set of timings (medians or best)."""
+    return {
+        "closed_loop_over_bare": s["closed_loop"] / s["bare_batch"],
+        "naive_over_closed_loop": s["naive_loop"] / s["closed_loop"],
+        "thread_speedup": s["bare_batch_1thread"] / s["bare_batch"],
+        "single_run_overhead": s["single_run_harness"] / s["single_run_bare"],
+    }
+
+
 def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"],
               repeats: int = DEFAULTS["repeats"], nthread: int = 0, render: bool = True,
               render_frames: int = 90, closed_loop_threads: bool = True,
@@ -374,21 +384,10 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
             timings[name]["diverged"] = int(rs[-1]["diverged"])
     med = {k: v["median_loop_s"] for k, v in timings.items()}
     cpu = {k: v["median_loop_cpu_s"] for k, v in timings.items()}
-    ratios = {
-        "closed_loop_over_bare": med["closed_loop"] / med["bare_batch"],
-        "naive_over_closed_loop": med["naive_loop"] / med["closed_loop"],
-        "thread_speedup": med["bare_batch_1thread"] / med["bare_batch"],
-        "single_run_overhead": med["single_run_harness"] / med["single_run_bare"],
-    }
+    ratios = _ratios(med)
     if closed_loop_threads:
         ratios["closed_loop_thread_speedup"] = med["closed_loop_1thread"] / med["closed_loop"]
-    best = {k: v["min_loop_s"] for k, v in timings.items()}
-    best_ratios = {
-        "closed_loop_over_bare": best["closed_loop"] / best["bare_batch"],
-        "naive_over_closed_loop": best["naive_loop"] / best["closed_loop"],
-        "thread_speedup": best["bare_batch_1thread"] / best["bare_batch"],
-        "single_run_overhead": best["single_run_harness"] / best["single_run_bare"],
-    }
+    best_ratios = _ratios({k: v["min_loop_s"] for k, v in timings.items()})
     # the same comparisons in CPU seconds (work, insensitive to other processes); the
     # closed loop's own work is its 1-thread run when measured (no thread-pool spinning)
     cl = "closed_loop_1thread" if closed_loop_threads else "closed_loop"

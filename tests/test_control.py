@@ -203,3 +203,11 @@ def test_expm_and_zoh_against_closed_form():
     M = np.array([[0.0, 1.0], [-4.0, 0.0]])  # rotation at 2 rad/s
     E = expm(M * 0.7)
     np.testing.assert_allclose(E[0], [np.cos(1.4), np.sin(1.4) / 2], atol=1e-12)
+
+
+def test_T_times_u_is_the_papers_T_matrix():
+    from atcr_mj.control.kinematics import T_of, T_times_u
+
+    th = np.array([0.3, -2.0])
+    u = np.array([[0.7, 0.2], [1.1, -0.4]])
+    np.testing.assert_allclose(T_times_u(th, u), np.einsum("nij,nj->ni", T_of(th), u))

@@ -77,9 +77,6 @@ class HeadingShaper:
         self.phi_f = self.phi.copy()
         self._first = True
 
-    def initial_phi(self, m: Array) -> Array:
-        return np.arctan2(m[:, 1], m[:, 0])
-
     def __call__(self, m: Array, m_dot: Array) -> tuple[Array, Array, Array]:
         n2 = np.sum(m * m, axis=1)
         ok = n2 > self.m_min**2

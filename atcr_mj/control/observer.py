@@ -29,7 +29,7 @@ class NoObserver:
     name = "none"
 
     def reset(self, q0: Array) -> None:
-        self._n = q0.shape[0]
+        pass
 
     def update(self, q: Array, u_applied: Array) -> tuple[Array, Array]:
         z = np.zeros((q.shape[0], 3))
