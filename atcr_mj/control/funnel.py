@@ -116,7 +116,7 @@ class Funnel:
         er = eps * rho
         r_raw = e / er
         violated = np.abs(r_raw) >= 1.0
-        r_f = np.nan_to_num(r_raw, nan=0.0)
+        r_f = np.where(np.isnan(r_raw), 0.0, r_raw)  # ±inf are clipped below
         clipped = np.abs(r_f) >= self.r_max
         r = np.clip(r_f, -self.r_max, self.r_max)
         ec = r * er

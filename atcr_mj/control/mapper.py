@@ -91,21 +91,16 @@ class WheelMapper:
         """Return ``wheel_cmd (N, 4)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``."""
         w = self.sides(u)
         dv = self.accel_max * self.h
-        # feasible scale interval per wheel: |s w| <= W and |s w - p| <= dv
-        lo = np.zeros(w.shape[0])
-        hi = np.ones(w.shape[0])
+        # feasible scale interval per side: |s w| <= W and |s w - p| <= dv (both sides at once)
+        p = self.prev
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            for j in range(2):
-                wj, pj = w[:, j], self.prev[:, j]
-                nz = np.abs(wj) > 1e-12
-                a = np.where(nz, (pj - dv) / wj, -np.inf)
-                c = np.where(nz, (pj + dv) / wj, np.inf)
-                lo_j, hi_j = np.minimum(a, c), np.maximum(a, c)
-                # a zero wheel command is feasible iff the previous speed is within dv of 0
-                bad0 = ~nz & (np.abs(pj) > dv)
-                lo = np.maximum(lo, np.where(nz, lo_j, np.where(bad0, np.inf, -np.inf)))
-                hi = np.minimum(hi, np.where(nz, np.minimum(hi_j, self.speed_max /
-                                                            np.abs(wj)), np.inf))
+            nz = np.abs(w) > 1e-12
+            a, c = (p - dv) / w, (p + dv) / w
+            lo_j = np.where(nz, np.minimum(a, c), np.where(np.abs(p) > dv, np.inf, -np.inf))
+            hi_j = np.where(nz, np.minimum(np.maximum(a, c), self.speed_max / np.abs(w)),
+                            np.inf)  # a zero command is feasible iff |p| <= dv
+        lo = np.maximum(lo_j.max(axis=1), 0.0)
+        hi = np.minimum(hi_j.min(axis=1), 1.0)
         kept = lo <= hi
         s = np.where(kept, np.clip(hi, 0.0, 1.0), 1.0)
         out = s[:, None] * w
@@ -114,5 +109,5 @@ class WheelMapper:
         out = np.where(kept[:, None], out, fb)
         self.prev = out
         limited = (s < 1.0 - 1e-12) | ~kept
-        wheel = np.stack([out[:, 0], out[:, 1], out[:, 0], out[:, 1]], axis=1)
+        wheel = np.tile(out, 2)  # [fl, fr, rl, rr] = [l, r, l, r]
         return wheel, self.unicycle(out), limited, kept
