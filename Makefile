@@ -16,10 +16,12 @@ demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj compare paper_circle
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-clean:
-	rm -rf $(VENV) renders/*/ .pytest_cache
+clean:  # keeps the committed renders/showcase
+	rm -rf $(VENV) .pytest_cache
+	find renders -mindepth 1 -maxdepth 1 ! -name showcase -exec rm -rf {} +
