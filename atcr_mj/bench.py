@@ -218,17 +218,10 @@ def harness(cfgs: list[ScenarioConfig], stepper: str = "batch",
             nthread: int = 0) -> dict[str, float]:
     """(b), and (e) with one config and ``stepper="data"``: the steps of ``run.simulate``
     (``simulate_many`` for a batch) with the full closed loop and trace."""
-    from .engines.base import closed_loop
-    from .factory import make_controller, make_funnel, make_observer, make_reference
-    from .run import initial_state
+    from .run import loop_on
 
     clock = _Clock()
-    c0 = cfgs[0]
-    reference, funnel = make_reference(c0), make_funnel(c0)
-    controller, observer = make_controller(c0, funnel), make_observer(c0)
-    q0 = np.concatenate([initial_state(c, controller, reference) for c in cfgs])
-    plant = _timed_plant(cfgs, stepper, nthread, clock)
-    trace = closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h, q0)
+    trace = loop_on(cfgs, _timed_plant(cfgs, stepper, nthread, clock))
     out = clock.result()
     out["diverged"] = float(sum(f is not None for f in trace.faults))
     return out

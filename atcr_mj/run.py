@@ -62,17 +62,22 @@ def make_plant(cfg: ScenarioConfig):
     return PhysicsPlant([cfg], stepper="batch" if cfg.engine == "batch" else "data")
 
 
+def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
+    """The closed loop of ``cfgs`` on ``plant``: one controller, observer, reference and
+    funnel built from ``cfgs[0]`` (they share them), each run starting at its own ``q(0)``."""
+    c0 = cfgs[0]
+    reference, funnel = make_reference(c0), make_funnel(c0)
+    controller, observer = make_controller(c0, funnel), make_observer(c0)
+    q0 = np.concatenate([initial_state(c, controller, reference) for c in cfgs])
+    return closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h, q0,
+                       progress=progress)
+
+
 def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
     """Run the closed loop of ``cfg`` and return its trace (no files)."""
     validate(cfg)
-    reference = make_reference(cfg)
-    funnel = make_funnel(cfg)
-    controller = make_controller(cfg, funnel)
-    observer = make_observer(cfg)
-    q0 = initial_state(cfg, controller, reference)
     plant = make_plant(cfg)
-    trace = closed_loop(plant, controller, observer, reference, funnel, cfg.duration, cfg.h, q0,
-                        progress=progress)
+    trace = loop_on([cfg], plant, progress)
     trace.meta["model_sha256"] = model_hashes(plant)[0]
     return trace
 
@@ -143,13 +148,8 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
     for ids in groups.values():
         t0 = time.perf_counter()
         group = [cfgs[i] for i in ids]
-        c0 = group[0]
-        reference, funnel = make_reference(c0), make_funnel(c0)
-        controller, observer = make_controller(c0, funnel), make_observer(c0)
-        q0 = np.concatenate([initial_state(c, controller, reference) for c in group])
         plant = PhysicsPlant(group, stepper="batch", nthread=nthread)
-        trace = closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h,
-                            q0, progress=progress)
+        trace = loop_on(group, plant, progress)
         hashes = model_hashes(plant)
         wall = (time.perf_counter() - t0) / len(ids)
         for j, i in enumerate(ids):
