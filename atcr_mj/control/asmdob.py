@@ -93,8 +93,7 @@ class ASMDOB:
         c, h = self.cfg, self.h
         if self._started:
             # propagate k-1 -> k with the applied input (held) and the k-1 switching terms
-            gain = (c.ks + self.beta_hat)[:, None] * sgn(self.s, c.delta)
-            target = self.zeta + c.lambda1 * self.sigma - gain / c.lambda2
+            target = self.zeta + c.lambda1 * self.sigma - self._switch / c.lambda2
             self.z = self.z + h * (T_times_u(self._theta, u_applied) + self.mu)
             self.zeta = self._a0 * self.zeta + (1.0 - self._a0) * self.mu
             self.d_hat = self._a2 * self.d_hat + (1.0 - self._a2) * target
@@ -108,7 +107,7 @@ class ASMDOB:
         self.s = sigma_dot + c.lambda1 * sigma
         self._theta = q[:, 2].astype(float).copy()
         self._started = True
-        d_hat_dot = c.lambda2 * (self.zeta + c.lambda1 * sigma - self.d_hat) - (
-            c.ks + self.beta_hat
-        )[:, None] * sgn(self.s, c.delta)
+        # (k_s + β̂) sgn(s) at tick k: in d̂̇ now, held over the next period's update
+        self._switch = (c.ks + self.beta_hat)[:, None] * sgn(self.s, c.delta)
+        d_hat_dot = c.lambda2 * (self.zeta + c.lambda1 * sigma - self.d_hat) - self._switch
         return self.d_hat.copy(), d_hat_dot

@@ -72,14 +72,18 @@ def closed_loop(
     length = np.full(n, K + 1)
     faults: list[str | None] = [None] * n
     bar = _progress(K + 1, progress)
-    refs = reference.sample(np.arange(K + 1) * h)  # time-only: sampled once, vectorised
+    # time-only quantities, computed once for all ticks (vectorised)
+    times = np.arange(K + 1) * h
+    refs = reference.sample(times)
+    rho = np.array([funnel.rho(t) for t in times])
+    bound = funnel.eps * rho
+    alive = np.ones(n, dtype=bool)
     for k in range(K + 1):
-        t = k * h
+        t = times[k]
         bad = ~np.all(np.isfinite(q), axis=1)
-        for i in np.nonzero(bad)[0]:
-            if faults[i] is None:
-                faults[i], length[i] = "non-finite state", k
-        if all(f is not None for f in faults):
+        for i in np.nonzero(bad & alive)[0]:
+            faults[i], length[i], alive[i] = "non-finite state", k, False
+        if not alive.any():
             break
         q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
         d_hat, d_hat_dot = observer.update(q, u_app)
@@ -90,17 +94,18 @@ def closed_loop(
             k, t=t, q=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
             v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=out.e, u=out.u,
             u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
-            rho=funnel.rho(t), bound=funnel.bound(t), extras=plant.extras(),
+            rho=rho[k], bound=bound[k], extras=plant.extras(),
         )
         if bar is not None:
             bar.update(1)
         if k == K:
             break
         plant.advance(h)
-        for i, msg in enumerate(plant.fault()):
-            if msg is not None and faults[i] is None:
-                faults[i], length[i] = msg, k + 1
-        if all(f is not None for f in faults):
+        msgs = plant.fault()
+        for i in np.nonzero(alive)[0]:
+            if msgs[i] is not None:
+                faults[i], length[i], alive[i] = msgs[i], k + 1, False
+        if not alive.any():
             break
         q = plant.measure()
     if bar is not None:

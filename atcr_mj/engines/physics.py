@@ -98,15 +98,14 @@ class DataStepper:
 
     def read(self) -> dict[str, Array]:
         d, b = self.datas, self.base
-        if not hasattr(self, "_buf"):
+        if not hasattr(self, "_shapes"):
             x = d[0]
-            shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
-                      "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
-                      "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
-                      "warnings": x.warning.number.shape,
-                      "warning_info": x.warning.lastinfo.shape, "time": ()}
-            self._buf = {k: np.empty((len(d),) + v) for k, v in shapes.items()}
-        out = {k: v.copy() for k, v in self._buf.items()}  # fresh arrays: callers keep them
+            self._shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
+                            "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
+                            "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
+                            "warnings": x.warning.number.shape,
+                            "warning_info": x.warning.lastinfo.shape, "time": ()}
+        out = {k: np.empty((len(d),) + v) for k, v in self._shapes.items()}  # callers keep them
         for i, x in enumerate(d):
             out["sensordata"][i] = x.sensordata
             out["qpos"][i] = x.qpos
