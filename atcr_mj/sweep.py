@@ -224,30 +224,6 @@ def row_id(params: dict[str, Any], controller: str, observer: str, seed: int) ->
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _preflight(cfg: ScenarioConfig) -> None:
-    """Scene-level checks that ``validate`` leaves to the scene builder (cheap ones)."""
-    if cfg.engine == "kinematic":
-        return
-    from .world.floor import check_patches
-    from .world.trolleys import check_n_trolleys, load_trolley_spec
-
-    try:
-        check_n_trolleys(cfg.trolleys)
-    except ValueError as exc:
-        raise ConfigError("trolleys", str(exc)) from None
-    if cfg.floor.mu < 0:
-        raise ConfigError("floor.mu", f"must be >= 0, got {cfg.floor.mu}")
-    try:
-        check_patches(cfg.floor.patches, cfg.floor.size)
-    except ValueError as exc:
-        raise ConfigError("floor.patches", str(exc)) from None
-    if cfg.trolleys:
-        try:
-            load_trolley_spec(cfg.trolley)
-        except ValueError as exc:
-            raise ConfigError("trolley.mass", str(exc)) from None
-
-
 def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
            repeats: int = 1, seed: int = 0, fixed: dict[str, str] | None = None,
            engine: str | None = None) -> tuple[dict, list[Row]]:
@@ -267,7 +243,6 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     if not methods:
         raise ConfigError("--method", "needs at least one controller+observer")
     rows: list[Row] = []
-    checked: set[str] = set()
     for c, o in methods:
         for combo in itertools.product(*axes.values()):
             params = dict(zip(axes, combo, strict=True))
@@ -276,12 +251,7 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
                 for k, v in params.items():
                     apply_override(cfg, k, _text(v))
                 cfg.controller, cfg.observer, cfg.seed = c, o, seed + r
-                validate(cfg)
-                key = json.dumps([cfg.trolleys, cfg.floor.mu, cfg.floor.patches, cfg.floor.size,
-                                  _plain(tuple(vars(cfg.trolley).values())), cfg.engine])
-                if key not in checked:
-                    _preflight(cfg)
-                    checked.add(key)
+                validate(cfg)  # covers trolleys, friction, patches and trolley mass too
                 rid = row_id(params, c, o, seed + r)
                 rows.append(Row(len(rows), rid, params, c, o, r, seed + r, cfg))
     base_text = json.dumps(to_dict(base), sort_keys=True)  # catches edited scenario code

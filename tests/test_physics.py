@@ -118,3 +118,19 @@ def test_observer_sees_the_applied_input_so_it_does_not_wind_up(monkeypatch):
     monkeypatch.setattr(PhysicsPlant, "apply", lambda self, u, t: (apply(self, u, t), u)[1])
     wound = _saturating_run()
     assert np.abs(wound.trace["d_hat"][:, 0]).max() > 3 * np.abs(ok.trace["d_hat"][:, 0]).max()
+
+
+def test_the_engine_applies_the_friction_step_at_its_time():
+    from atcr_mj.engines.physics import PhysicsPlant
+
+    cfg = scenarios.get("friction_step")
+    cfg.floor.mu_step_time = 0.05
+    plant = PhysicsPlant([cfg])
+    plant.reset(np.array([[0.0, 0.0, 0.0]]))
+    ids = list(plant.info.floor_geom_ids)
+    model = plant.stepper.models[0]
+    plant.advance(cfg.h)
+    assert np.allclose(model.geom_friction[ids, 0], 0.8)
+    for _ in range(6):
+        plant.advance(cfg.h)
+    assert np.allclose(model.geom_friction[ids, 0], 0.2)

@@ -13,7 +13,6 @@ from atcr_mj.world import (
     FloorConfig,
     RobotConfig,
     TrolleyConfig,
-    apply_floor_friction,
     build_scene,
     floor_friction_at,
 )
@@ -214,15 +213,15 @@ def test_friction_step_helper() -> None:
     ids = list(info.floor_geom_ids)
     assert info.patch_mu == (WET,) and info.patch_index == (0,)
     nominal = [WET if g in info.patch_geom_ids else DRY for g in ids]
-    assert not apply_floor_friction(m, info, 0.5, floor)
     assert np.allclose(m.geom_friction[ids, 0], nominal)
-    assert apply_floor_friction(m, info, 1.0, floor)
-    assert np.allclose(m.geom_friction[ids, 0], 0.3)
-    assert not apply_floor_friction(m, info, 2.0, floor)
+    assert np.allclose(floor_friction_at(0.5, floor, info.floor_mu), nominal)
+    assert np.allclose(floor_friction_at(1.0, floor, info.floor_mu), 0.3)
+    assert np.allclose(floor_friction_at(2.0, floor, info.floor_mu), 0.3)
     assert np.allclose(floor_friction_at(0.0, floor, info.floor_mu), nominal)
     no_step = FloorConfig(mu=DRY)
     assert np.allclose(floor_friction_at(99.0, no_step, [DRY]), [DRY])
-    # friction step takes effect in contacts on the next step
+    # a friction change (as the engine writes it) takes effect in contacts on the next step
+    m.geom_friction[ids, 0] = floor_friction_at(1.0, floor, info.floor_mu)
     d = scene.make_data()
     mujoco.mj_step(m, d)
     wheels = set(info.wheel_geom_ids)

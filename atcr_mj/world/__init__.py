@@ -4,7 +4,6 @@ from atcr_mj.world.floor import (
     FloorConfig,
     FloorLayout,
     add_floor,
-    apply_floor_friction,
     floor_friction_at,
 )
 from atcr_mj.world.robot import RobotConfig, load_robot_spec
@@ -19,7 +18,6 @@ __all__ = [
     "SceneInfo",
     "TrolleyConfig",
     "add_floor",
-    "apply_floor_friction",
     "build_scene",
     "floor_friction_at",
     "load_robot_spec",

@@ -179,19 +179,3 @@ def floor_friction_at(t: float, cfg: FloorConfig, nominal: tuple[float, ...]) ->
     if cfg.mu_step_time >= 0 and t >= cfg.mu_step_time:
         mu[:] = cfg.mu_step_value
     return mu
-
-
-def apply_floor_friction(model: mujoco.MjModel, info: object, t: float, cfg: FloorConfig) -> bool:
-    """Write the floor friction for time ``t`` into ``model.geom_friction[:, 0]``.
-
-    ``info`` needs ``floor_geom_ids`` and ``floor_mu`` (see ``scene.SceneInfo``). Call it
-    every step (cheap) or once at the step time. Returns True if anything changed. The
-    change affects contacts from the next ``mj_step`` (friction is read at collision time).
-    With ``mujoco.batch`` per-simulation models, apply it to each model.
-    """
-    ids = np.asarray(info.floor_geom_ids, dtype=int)
-    mu = floor_friction_at(t, cfg, info.floor_mu)
-    if np.array_equal(model.geom_friction[ids, 0], mu):
-        return False
-    model.geom_friction[ids, 0] = mu
-    return True
