@@ -525,15 +525,13 @@ class TraceRenderer:
 
     def _render_view(self, camera: mujoco.MjvCamera, k: int, overlays: bool,
                      out: np.ndarray) -> None:
-        g = self.model.vis.global_
-        if camera.orthographic:  # fovy is global: swap it for the orthographic top view
-            fovy, g.fovy = g.fovy, self._top_fovy
-            try:
-                self.renderer.update_scene(self.data, camera, self.option)
-            finally:
-                g.fovy = fovy
-        else:
-            self.renderer.update_scene(self.data, camera, self.option)
+        self.renderer.update_scene(self.data, camera, self.option)
+        if camera.orthographic:
+            # the orthographic extent, set on the scene's GL camera: MuJoCo 4.0 took it from
+            # the global fovy in metres, 4.1 from distance·tan(fovy/2); this is neither
+            for gl_cam in self.renderer.scene.camera:
+                gl_cam.frustum_top = 0.5 * self._top_fovy
+                gl_cam.frustum_bottom = -0.5 * self._top_fovy
         if overlays:
             self._draw_overlays(k)
         self.renderer.render(out=out)
