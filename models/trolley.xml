@@ -9,10 +9,21 @@
   wheel trailing 4 cm behind the swivel axis so it self-aligns). 12 DoF per trolley.
 
   Collision bitmasks (shared with atcr.xml): floor 1/0, wheels 2/1, frames 4/5.
-  Casters have priority 2 > floor tiles (1) > robot wheels (0), so their own friction and
-  condim are used on every floor tile (mujoco-facts.md: priority imposes friction+condim).
-  Rolling resistance (hinge damping + frictionloss) is set here and overridden by
-  atcr_mj.world.trolleys.TrolleyConfig; without it a chain overruns a stopping robot.
+  Caster priority 0 < floor tiles (1), like the robot's tyres: the tile's friction and condim
+  govern (a wet patch is wet for trolleys too). atcr_mj.world.trolleys.TrolleyConfig sets
+  priority 2 (above the floor) when trolley.caster_friction > 0 asks for the caster's own mu.
+
+  Rolling resistance is Coulomb (speed-independent): each caster axle gets
+  frictionloss = Crr * N_i * r_c, with N_i the static normal load of that caster (computed
+  from the compiled trolley at rest, payload included) and r_c = 0.075 m; no viscous axle
+  damping. Crr 0.02 (TrolleyConfig default): castor rolling resistance is 1-3 % of the load
+  on hard floors for rubber/polyurethane treads (castor makers' ISO 2175 / EN 12527 data,
+  as summarised in ../shared/notes/physics-audit.md item 2); the values written below are
+  placeholders that TrolleyConfig overrides.
+
+  Couplings (atcr_mj.world.trolleys): "drawbar" = an A-frame of two spring tendons from the
+  previous tow point (robot hitch or tow_rear) to bar_l / bar_r, rigid with this trolley in
+  yaw and pivoting at the pin; "rope" = one slack tendon to tow_front.
 -->
 <mujoco model="trolley">
   <compiler angle="radian" autolimits="true"/>
@@ -21,14 +32,14 @@
   <default>
     <default class="caster">
       <!-- caster wheel radius 0.075 m (150 mm wheel): assumption. Sphere contact (1 contact,
-           cheap). friction 0.5 (polyurethane tread on tiles; low vs. robot tyres):
-           assumption. -->
-      <geom type="sphere" size="0.075" contype="2" conaffinity="1" condim="3" priority="2"
+           cheap). priority 0: the floor tile's friction governs; friction 0.5 is only used
+           when TrolleyConfig.caster_friction > 0 replaces it (with priority 2). -->
+      <geom type="sphere" size="0.075" contype="2" conaffinity="1" condim="3" priority="0"
             friction="0.5 0.005 0.0001" mass="0.5" group="3" rgba="0.3 0.3 0.3 0.5"/>
-      <!-- rolling resistance: viscous damping + Coulomb frictionloss on the axle;
-           values = TrolleyConfig defaults for 20 kg: Crr 0.03 -> 0.03*20*9.81/4*0.075 = 0.11 N*m,
-           c = 0.04 N*m*s/rad; see atcr_mj/world/trolleys.py. -->
-      <joint type="hinge" axis="0 1 0" damping="0.04" frictionloss="0.11" armature="0.0005"/>
+      <!-- rolling resistance: Coulomb frictionloss on the axle, no viscous damping. Placeholder
+           for an empty 20 kg trolley, Crr 0.02, equal loads: 0.02*20*9.81/4*0.075 = 0.074 N*m;
+           TrolleyConfig sets the per-caster value from its static load. -->
+      <joint type="hinge" axis="0 1 0" damping="0" frictionloss="0.074" armature="0.0005"/>
     </default>
     <default class="caster_visual">
       <geom type="cylinder" size="0.075 0.02" euler="1.5708 0 0" contype="0" conaffinity="0"
@@ -66,9 +77,12 @@
       <geom class="tube" fromto="0.46 -0.25 0.09 0.42 -0.25 0.55"/>
       <geom class="tube" fromto="0.42 0.26 0.55 0.42 -0.26 0.55"/>
       <!-- tow points: 1 cm outside the deck ends, 0.2 m above the floor (level with the
-           robot hitch) -->
+           robot hitch). tow_front = rope eye; tow_rear = drawbar pin / rope eye of the next
+           trolley; bar_l / bar_r = drawbar (A-frame) anchors, 0.4 m apart (assumption). -->
       <site name="tow_front" pos="0.51 0 0.1253" size="0.015" rgba="0 0.8 0 1"/>
       <site name="tow_rear" pos="-0.51 0 0.1253" size="0.015" rgba="0.8 0 0 1"/>
+      <site name="bar_l" pos="0.51 0.2 0.1253" size="0.01" rgba="0 0.8 0 1"/>
+      <site name="bar_r" pos="0.51 -0.2 0.1253" size="0.01" rgba="0 0.8 0 1"/>
 
       <!-- rear rigid wheels at x = -0.42, y = +-0.22 (assumption) -->
       <body name="caster_rl" pos="-0.42 0.22 0">

@@ -47,7 +47,9 @@ def test_compiles_with_counts(n: int) -> None:
     m = scene.model
     # world + base + 4 wheels; trolley: frame + 2 rigid wheels + 2 x (swivel + wheel)
     assert m.nbody == 6 + 7 * n
-    assert m.ntendon == n
+    # default coupling = drawbar: two spring legs per coupling
+    assert len(scene.info.tendon_ids) == 2 * n
+    assert scene.info.coupling == ("drawbar" if n else "none")
     assert m.nu == 4
     assert m.nv == 10 + 12 * n
     assert len(scene.info.trolley_body_ids) == n
@@ -114,9 +116,10 @@ def test_initial_pose_rests_on_floor() -> None:
     assert d.warning.number.sum() == 0
 
 
-@pytest.mark.parametrize("n", [3, 10])
-def test_chain_stays_connected_and_stops(n: int) -> None:
-    scene = build_scene(n_trolleys=n)
+@pytest.mark.parametrize(("coupling", "n"), [("drawbar", 3), ("drawbar", 10), ("rope", 3)])
+def test_chain_stays_connected_and_stops(coupling: str, n: int) -> None:
+    """Tow 1.5 m at 0.5 m/s, then a hard stop (wheel command 0)."""
+    scene = build_scene(n_trolleys=n, trolley=TrolleyConfig(coupling=coupling))
     m, d, info = scene.model, scene.make_data(), scene.info
     tids = list(info.tendon_ids)
     lim = np.array(info.tendon_lengths)
@@ -126,25 +129,31 @@ def test_chain_stays_connected_and_stops(n: int) -> None:
         for g in range(m.ngeom)
         if m.geom_bodyid[g] in bodies and m.geom_contype[g] & 4  # chassis/frames bitmask
     }
-    max_stretch, min_rope, min_sep, solid_contacts = -1.0, 1.0, 10.0, 0
+    max_stretch, min_rope, min_sep, solid_contacts = -1.0, 1.0, 10.0, 0  # vs L / rest length
     while d.time < 6.0:
         _set_wheels(d, info, 0.5 if d.time < 3.0 else 0.0, 0.0)
         mujoco.mj_step(m, d)
         lengths = d.ten_length[tids]
         max_stretch = max(max_stretch, float(np.max(lengths - lim)))
-        min_rope = min(min_rope, float(np.min(lengths)))
+        min_rope = min(min_rope, float(np.min(lengths - lim)))
         sep = np.linalg.norm(np.diff(d.xpos[bodies, :2], axis=0), axis=1)
         min_sep = min(min_sep, float(sep[0]) - 0.725, float(np.min(sep[1:])) - 1.0)
         for c in d.contact[: d.ncon]:
             solid_contacts += c.geom1 in solid and c.geom2 in solid
     assert not np.isnan(d.qpos).any()
     assert d.warning.number.sum() == 0
-    assert max_stretch < 0.01  # ropes never longer than L + 1 cm
-    assert min_rope > 0.05  # trolleys never closed the slack (no overrun)
-    # centre distance minus touching distance (robot 0.725 m, trolley 1.0 m): clearance
-    assert min_sep > 0.1
-    assert solid_contacts == 0
+    assert max_stretch < 0.01  # ropes / drawbar legs never longer than L + 1 cm
     assert d.qpos[info.base_qpos_adr] > 1.2  # the robot did tow the chain ~1.5 m
+    if coupling == "rope":
+        # free-rolling trolleys (Coulomb Crr 0.02: coast-down 0.2 m/s^2, 0.64 m from
+        # 0.5 m/s) close the 0.3 m slack and overrun a hard-stopping robot: a rope cannot push
+        assert min_rope < -0.25
+        assert solid_contacts > 0
+    else:
+        assert min_rope > -0.01  # the drawbar pushes back: < 1 cm compression (no overrun)
+        # centre distance minus touching distance (robot 0.725 m, trolley 1.0 m): clearance
+        assert min_sep > 0.1
+        assert solid_contacts == 0
     for a in info.trolley_dof_adrs:
         assert np.linalg.norm(d.qvel[a : a + 3]) < 0.05
 

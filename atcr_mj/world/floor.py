@@ -3,8 +3,9 @@
 MuJoCo has no per-location friction (issue #717), so each friction region is its own geom.
 Contact friction between two geoms is the element-wise max of their frictions unless one
 has a higher ``priority``, whose friction *and condim* then win (mujoco-facts.md). Priorities:
-robot wheels 0 < floor geoms 1 < trolley casters 2, so the floor/patch mu governs tyre
-contacts while casters keep their own friction.
+robot wheels 0 and trolley casters 0 < floor geoms 1, so the floor/patch mu governs tyre and
+caster contacts (a wet patch is wet for trolleys too); with ``trolley.caster_friction > 0``
+the casters get priority 2 and keep their own friction on every tile.
 
 Layout. Without patches the floor is one plane ``"floor"``. With patches the floor is a set
 of *coplanar* box tiles (top face at z = 0) that partition ``[-size, size]²``: the patch
@@ -35,7 +36,9 @@ Rect = tuple[float, float, float, float, float]
 class FloorConfig:
     """Floor friction layout."""
 
-    mu: float = field(default=0.8, metadata={"help": "uniform floor sliding friction"})
+    mu: float = field(default=0.8, metadata={
+        "help": "uniform floor sliding friction: a scenario setting (dry sealed concrete / "
+        "terrazzo with rubber tyres 0.6-0.8, wet 0.2-0.4: assumption)"})
     patches: list[list[float]] = field(
         default_factory=list,
         metadata={

@@ -1,4 +1,4 @@
-"""Scene composition: robot + floor (+ patches) + a roped chain of 0-10 trolleys.
+"""Scene composition: robot + floor (+ patches) + a coupled chain of 0-10 trolleys.
 
 Built with ``mujoco.MjSpec`` (robot XML as the root spec so its options are kept:
 dt 2 ms, implicitfast, elliptic cones, impratio 10; trolleys attached with a prefix
@@ -23,7 +23,16 @@ from atcr_mj.world.robot import (
     robot_geometry,
     set_robot_pose,
 )
-from atcr_mj.world.trolleys import CASTERS, TrolleyConfig, add_trolley_chain, check_n_trolleys
+from atcr_mj.world.trolleys import (
+    CASTERS,
+    HitchModel,
+    TrolleyConfig,
+    add_trolley_chain,
+    check_n_trolleys,
+    hitch_force,
+)
+
+__all__ = ["Scene", "SceneInfo", "build_scene", "hitch_force"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +47,7 @@ class SceneInfo:
     wheel_dof_adrs: tuple[int, ...]
     wheel_qpos_adrs: tuple[int, ...]
     wheel_geom_ids: tuple[int, ...]
-    sensor_adr: dict[str, int]
+    sensor_adr: dict[str, int]  # robot sensors, then the hitch sensors
     sensor_dim: dict[str, int]
     floor_geom_ids: tuple[int, ...]  # all floor geoms: base floor first, then patch tiles
     floor_mu: tuple[float, ...]  # nominal sliding mu per floor geom
@@ -49,14 +58,17 @@ class SceneInfo:
     trolley_qpos_adrs: tuple[int, ...]
     trolley_dof_adrs: tuple[int, ...]
     caster_geom_ids: tuple[int, ...]
-    tendon_ids: tuple[int, ...]  # hitch rope first, then rope k -> k+1
-    tendon_lengths: tuple[float, ...]  # rope length L (upper limit) per tendon
+    tendon_ids: tuple[int, ...]  # hitch coupling first (drawbar: legs l, r per coupling)
+    tendon_lengths: tuple[float, ...]  # rope length L (upper limit) / drawbar leg rest length
     hitch_site_id: int
     wheel_radius: float
     half_track: float  # lateral wheel-centre to base-centre distance (track = 2x)
     wheelbase: float
     n_trolleys: int
     robot_pose: tuple[float, float, float]
+    coupling: str = "none"  # trolley.coupling ("drawbar" | "rope"), "none" without trolleys
+    hitch_sensor_names: tuple[str, ...] = ()  # read by trolleys.hitch_force
+    hitch: HitchModel = HitchModel("none")  # constants of trolleys.hitch_force
 
     @property
     def track(self) -> float:
@@ -123,7 +135,8 @@ def build_scene(
     geo = robot_geometry(spec)
     layout = add_floor(spec, floor)
     hitch_x = float(spec.site("hitch").pos[0])
-    trolley_bodies, tendon_names = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x)
+    chain = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x)
+    trolley_bodies, tendon_names = chain.bodies, chain.tendons
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
     spec.visual.global_.offheight = max(spec.visual.global_.offheight, 720)
     model = spec.compile()
@@ -145,8 +158,8 @@ def build_scene(
         wheel_dof_adrs=tuple(int(model.jnt_dofadr[j]) for j in wheel_j),
         wheel_qpos_adrs=tuple(int(model.jnt_qposadr[j]) for j in wheel_j),
         wheel_geom_ids=tuple(gid(g) for g in WHEEL_GEOMS),
-        sensor_adr={s: int(model.sensor(s).adr[0]) for s in SENSORS},
-        sensor_dim={s: int(model.sensor(s).dim[0]) for s in SENSORS},
+        sensor_adr={s: int(model.sensor(s).adr[0]) for s in (*SENSORS, *chain.hitch_sensors)},
+        sensor_dim={s: int(model.sensor(s).dim[0]) for s in (*SENSORS, *chain.hitch_sensors)},
         floor_geom_ids=tuple(gid(n) for n in layout.names),
         floor_mu=layout.mu,
         patch_geom_ids=tuple(gid(layout.names[i]) for i in patch_tiles),
@@ -159,14 +172,15 @@ def build_scene(
             gid(f"trolley{k}_caster_{c}_geom") for k in range(1, n_trolleys + 1) for c in CASTERS
         ),
         tendon_ids=tuple(model.tendon(t).id for t in tendon_names),
-        tendon_lengths=tuple(
-            float(model.tendon_range[model.tendon(t).id, 1]) for t in tendon_names
-        ),
+        tendon_lengths=chain.rest_lengths,
         hitch_site_id=model.site("hitch").id,
         wheel_radius=geo["wheel_radius"],
         half_track=geo["half_track"],
         wheelbase=geo["wheelbase"],
         n_trolleys=n_trolleys,
         robot_pose=pose,
+        coupling=chain.hitch.coupling,
+        hitch_sensor_names=chain.hitch_sensors,
+        hitch=chain.hitch,
     )
     return Scene(spec=spec, model=model, info=info)
