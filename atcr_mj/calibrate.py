@@ -1,12 +1,36 @@
 """``atcr-mj calibrate``: measure the skid-steer effective-track factor ``χ(μ)``.
 
-The robot alone is driven open loop over a grid of commands ``(v, ω)`` and floor frictions
-``μ`` with the *ideal* track (``χ = 1``: ``V_{l,r} = v ∓ ω b/2``). After the start-up
-transient the achieved forward speed and yaw rate are averaged. Under the ICR model of
+The robot is driven open loop over a grid of commands ``(v, ω)`` and floor frictions ``μ``
+with the *ideal* track (``χ = 1``: ``V_{l,r} = v ∓ ω b/2``). After the start-up transient the
+achieved forward speed and yaw rate are averaged. Under the ICR model of
 :mod:`atcr_mj.control.mapper` the achieved yaw rate is ``ω_a = (V_r − V_l)/(χ b)``, so each
 run gives ``χ = ω / ω_a``. A quadratic in ``μ`` is fitted to all runs and written to
-``models/calibration.json`` (the robot's config), which the mapper then uses by default.
+``models/calibration.json`` (``chi_poly``, ``mu_range``: the robot alone, read by the mapper);
+the same fit with 0, 3 and 6 trolleys in tow goes to ``by_trolleys`` (fewer commands).
 A plot of the measurement and the fit goes to ``renders/calibration/``.
+
+Rigid Coulomb prediction. Four wheels at ``(±a, ±c)`` (``a = L/2``, ``c = B/2``; wheelbase
+``L``, track ``B``) carry equal normal loads ``N`` and Coulomb friction ``μN`` against the
+slip direction. In a spin (``v = 0``) the right wheels' surfaces move at ``+V``, the left
+ones' at ``−V``. A wheel at ``(a, −c)`` of the body turning at ``ω`` has the contact-point
+velocity ``ω(c, a)``, so its slip is ``(ωc − V, ωa)`` and its friction force
+``−μN (ωc − V, ωa)/|·|``. Its yaw moment is ``a F_y + c F_x ∝ −[ω(a² + c²) − cV]``; by symmetry
+the four moments are equal, and steady turning (zero net moment) needs
+``ω = cV/(a² + c²)``. The ideal track gives ``ω_0 = V/c``, so
+``ω/ω_0 = c²/(a² + c²)``: ``χ = 1 + (a/c)² = 1 + (L/B)²`` = 1.62 for L = 0.30, B = 0.38,
+independent of μ and N (μ scales all four forces alike). For ``v ≠ 0``
+:func:`coulomb_chi` solves the same force and moment balance numerically (front-rear
+symmetry keeps the ICR on the axle line, so ``v_y = 0``); it stays near 1.62.
+
+Why the measured χ still depends on μ. The contacts do not slide in the Coulomb sense: with
+lateral slip velocities of a few cm/s they sit in the regularised regime of MuJoCo's soft
+friction, where the friction force grows with the slip velocity up to ``μN`` (creep). The
+lower μ, the sooner every wheel reaches the Coulomb limit and the closer χ is to 1.62; at
+high μ the wheels' longitudinal slip is resisted by "sticky" creep forces whose moment
+opposes the turn, so χ rises. The wheel inertia (armature) and the speed loop shape how the
+wheels slip longitudinally and so the creep pattern (physics audit item 5). Trolleys add
+drag on the hitch behind the robot: the yaw moment of the rope pull and the unequal wheel
+loads change χ further.
 """
 
 from __future__ import annotations
@@ -23,15 +47,53 @@ from .trace import atomic_write
 from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.scene import build_scene
+from .world.trolleys import TrolleyConfig
 
 MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 0.9)
 COMMANDS = ((0.3, 0.5), (0.3, 1.0), (0.6, 0.5), (0.6, 1.0), (0.2, 1.5))
+TROLLEY_COUNTS = (0, 3, 6)
+TROLLEY_MUS = (0.2, 0.5, 0.8)
+TROLLEY_COMMANDS = ((0.3, 0.5), (0.6, 0.5))
+
+
+def coulomb_track_factor(wheelbase: float, track: float) -> float:
+    """Rigid Coulomb effective-track factor of a spinning symmetric 4-wheel skid steer with
+    equal normal loads: ``χ = 1 + (L/B)²`` (see the module docstring)."""
+    return 1.0 + (wheelbase / track) ** 2
+
+
+def coulomb_chi(v: float, w: float, wheelbase: float, track: float) -> float:
+    """Rigid Coulomb ``χ`` for the ideal-track command ``(v, ω)`` (equal normal loads).
+
+    Wheel surface speeds ``V_{l,r} = v ∓ ω B/2``; solve ``ΣF_x = 0`` and ``ΣM_z = 0`` for the
+    body's ``(v_a, ω_a)`` with Coulomb forces along the slip directions; return ``ω/ω_a``.
+    """
+    from scipy.optimize import fsolve
+
+    a, c = wheelbase / 2, track / 2
+    pts = [(a, c, -1), (a, -c, 1), (-a, c, -1), (-a, -c, 1)]  # x, y, side (-1 left)
+
+    def balance(z):
+        va, wa = z
+        fx = mz = 0.0
+        for x, y, side in pts:
+            vs = v + side * w * c  # wheel surface speed
+            sx, sy = va - wa * y - vs, wa * x  # slip velocity of the contact point
+            n = np.hypot(sx, sy) + 1e-12
+            fx += -sx / n
+            mz += x * (-sy / n) - y * (-sx / n)
+        return [fx, mz]
+
+    va, wa = fsolve(balance, [v, w / coulomb_track_factor(wheelbase, track)], xtol=1e-12)
+    return float(w / wa)
 
 
 def drive(mu: float, v: float, w: float, chi: float = 1.0, seconds: float = 4.0,
-          settle: float = 1.5, robot: RobotConfig | None = None) -> tuple[float, float]:
+          settle: float = 1.5, robot: RobotConfig | None = None,
+          n_trolleys: int = 0) -> tuple[float, float]:
     """Open-loop drive; return the mean achieved ``(v, ω)`` after ``settle`` seconds."""
-    scene = build_scene(robot or RobotConfig(), None, FloorConfig(mu=mu), 0)
+    scene = build_scene(robot or RobotConfig(), TrolleyConfig(), FloorConfig(mu=mu), n_trolleys,
+                        (0.0, 0.0, 0.0))
     info, m = scene.info, scene.model
     d = scene.make_data()
     mapper = WheelMapper(info.wheel_radius, info.track, chi, 1e9, 1e9, m.opt.timestep)
@@ -50,32 +112,78 @@ def drive(mu: float, v: float, w: float, chi: float = 1.0, seconds: float = 4.0,
     return float(np.mean(vs)), float(np.mean(ws))
 
 
-def calibrate(out_dir: Path = Path("renders/calibration"), path: Path = CALIBRATION_FILE,
-              mus=MUS, commands=COMMANDS) -> dict:
-    t0 = time.perf_counter()
-    rows = []
-    for mu in mus:
-        for v, w in commands:
-            va, wa = drive(mu, v, w)
-            rows.append({"mu": mu, "v": v, "w": w, "v_achieved": va, "w_achieved": wa,
-                         "yaw_rate_ratio": wa / w, "chi": w / wa})
+def _fit(rows: list[dict], mus) -> dict:
     mu_arr = np.array([r["mu"] for r in rows])
     chi_arr = np.array([r["chi"] for r in rows])
     poly = np.polyfit(mu_arr, chi_arr, 2)
     resid = chi_arr - np.polyval(poly, mu_arr)
+    return {"chi_poly": poly.tolist(), "mu_range": [float(min(mus)), float(max(mus))],
+            "fit_rms": float(np.sqrt(np.mean(resid**2))), "rows": rows}
+
+
+def _measure(mus, commands, n_trolleys: int) -> list[dict]:
+    rows = []
+    for mu in mus:
+        for v, w in commands:
+            va, wa = drive(mu, v, w, n_trolleys=n_trolleys)
+            rows.append({"mu": mu, "v": v, "w": w, "v_achieved": va, "w_achieved": wa,
+                         "yaw_rate_ratio": wa / w, "chi": w / wa})
+    return rows
+
+
+def calibrate(out_dir: Path = Path("renders/calibration"), path: Path = CALIBRATION_FILE,
+              mus=MUS, commands=COMMANDS, trolley_counts=TROLLEY_COUNTS,
+              trolley_mus=TROLLEY_MUS, trolley_commands=TROLLEY_COMMANDS,
+              verbose: bool = True) -> dict:
+    t0 = time.perf_counter()
+    info = build_scene().info
+    chi_c = coulomb_track_factor(info.wheelbase, info.track)
+    alone = _fit(_measure(mus, commands, 0), mus)
+    by_trolleys = {}
+    for n in trolley_counts:
+        fit = alone if n == 0 else _fit(_measure(trolley_mus, trolley_commands, n), trolley_mus)
+        by_trolleys[str(n)] = {k: fit[k] for k in ("chi_poly", "mu_range", "fit_rms")} | {
+            "chi_by_mu": _chi_by_mu(fit["rows"]),
+            "rows": [] if n == 0 else fit["rows"]}
     cal = {
         "model": "chi(mu) = polyval(chi_poly, clip(mu, mu_range)); effective track = chi * b",
-        "chi_poly": poly.tolist(),
-        "mu_range": [float(min(mus)), float(max(mus))],
-        "fit_rms": float(np.sqrt(np.mean(resid**2))),
+        "chi_poly": alone["chi_poly"],
+        "mu_range": alone["mu_range"],
+        "fit_rms": alone["fit_rms"],
         "robot": "models/atcr.xml defaults, alone (no trolleys)",
-        "rows": rows,
+        "coulomb_chi": chi_c,
+        "coulomb_chi_by_command": {f"{v},{w}": coulomb_chi(v, w, info.wheelbase, info.track)
+                                   for v, w in commands},
+        "by_trolleys": by_trolleys,
+        "rows": alone["rows"],
         "wall_time_s": time.perf_counter() - t0,
     }
     text = json.dumps(cal, indent=2)
     atomic_write(path, lambda f: f.write(text.encode()))
     _plot(cal, out_dir)
+    if verbose:
+        print(summary(cal))
     return cal
+
+
+def _chi_by_mu(rows: list[dict]) -> dict[str, float]:
+    return {f"{mu:g}": float(np.mean([r["chi"] for r in rows if r["mu"] == mu]))
+            for mu in sorted({r["mu"] for r in rows})}
+
+
+def summary(cal: dict) -> str:
+    """Measured χ(μ) beside the rigid Coulomb prediction, per trolley count."""
+    lines = [f"rigid Coulomb prediction chi = 1 + (L/B)^2 = {cal['coulomb_chi']:.3f} at every mu "
+             f"(yaw-rate ratio {1 / cal['coulomb_chi']:.3f}); per command: "
+             + ", ".join(f"({k}) {c:.3f}" for k, c in cal["coulomb_chi_by_command"].items())]
+    for n, fit in cal["by_trolleys"].items():
+        lines.append(f"{n} trolleys: measured chi " + ", ".join(
+            f"mu {mu}: {c:.3f}" for mu, c in fit["chi_by_mu"].items()))
+    lines.append("chi rises with mu above the Coulomb value: the tyre contacts creep in MuJoCo's "
+                 "regularised friction (slip of cm/s, force grows with slip) instead of sliding "
+                 "at mu*N; the creep forces opposing the turn grow with mu (see the "
+                 "calibrate module docstring).")
+    return "\n".join(lines)
 
 
 def _plot(cal: dict, out_dir: Path) -> Path:

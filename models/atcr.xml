@@ -19,6 +19,10 @@
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <default>
+    <!-- Contact softness: MuJoCo's default solref "0.02 1" / solimp (a numerical choice, not a
+         tyre model). robot.tyre_stiffness > 0 replaces it by a tyre model (direct solref from
+         the tyre's radial stiffness and damping, see robot.py); off by default because it
+         measured worse (robot.py docstring). -->
     <default class="wheel">
       <!-- Sphere collision wheels: 1 contact per wheel at the tyre centreline (well-defined
            track width) and ~35% cheaper per step than cylinders (2 rim-edge contacts); see
@@ -28,13 +32,12 @@
            friction; friction here applies only against non-floor geoms. -->
       <geom type="sphere" size="0.08" contype="2" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
             priority="0" group="3" rgba="0.3 0.3 0.3 0.5"/>
-      <!-- wheel hinge: small bearing damping (assumption). armature 0.05 kg m^2: the rotor
-           inertia of a geared hub motor reflected through its gearbox (about 5e-5 kg m^2 x
-           30^2; assumption). With the bare wheel inertia (0.006) a skidding wheel has almost
-           no inertia, the torque-saturated servo chatters between +-20 N m and the slip
-           figures become meaningless (measured: wheel-speed error std 3.3 rad/s, 90 % of the
-           time at the torque limit in a turn; 0.33 rad/s and 10 % with this value). -->
-      <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.05"/>
+      <!-- wheel hinge: bearing damping 0.01 N m s/rad (assumption). armature = reflected
+           motor + gearbox inertia, DERIVED in robot.py as N^2 (J_m + J_g) from robot.gear_ratio
+           (16), robot.rotor_inertia (0.347e-4 kg m^2, Yaskawa SGMP-03 300 W flat servo motor)
+           and robot.gearbox_inertia (0.05e-4 kg m^2 at the motor shaft, assumption):
+           256 x 0.397e-4 = 0.01016 kg m^2. The value here is overwritten. -->
+      <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.01016"/>
     </default>
     <default class="wheel_visual">
       <geom type="cylinder" size="0.08 0.025" contype="0" conaffinity="0" group="1" mass="0"
@@ -44,13 +47,20 @@
       <geom contype="4" conaffinity="5" condim="3" friction="0.6 0.005 0.0001"/>
     </default>
     <default class="wheel_motor">
-      <!-- Velocity servo per wheel, ctrl = wheel speed [rad/s].
-           kv = 50 N*m/(rad/s): assumption; 0.4 rad/s of speed error saturates the torque, a
-           stiffer servo spends most of a skid turn saturated (explicit, so it chatters). forcerange +-20 N*m: assumption, typical continuous
-           torque of a geared hub motor for a 50-60 kg AMR (facts: +-15 N*m with kv 500 fine).
-           ctrlrange +-18.75 rad/s = 1.5 m/s / 0.08 m: assumption (1.5 m/s top speed). -->
-      <velocity kv="50" forcelimited="true" forcerange="-20 20" ctrllimited="true"
-                ctrlrange="-18.75 18.75"/>
+      <!-- Wheel drive: PI speed loop (I-P form) with torque limit, run by MuJoCo at the physics
+           rate. ctrl = wheel speed command [rad/s]; the activation integrates it (dyntype
+           integrator, act = reference angle q*), and
+             tau = Ki (q* - q) - Kp qdot,   clamped to +-wheel_torque_limit,
+           i.e. the integral of the speed error times Ki, plus Kp times the (measured) speed:
+           zero steady-state speed error under any constant load. Ki = robot.speed_ki
+           421.6 N m/rad, Kp = robot.speed_kp 13.42 N m s/rad (20 Hz crossover on J_eff
+           0.107 kg m^2: closed loop wn = 63 rad/s, zeta = 1.0). Kp is integrated implicitly by
+           implicitfast; actearly applies the updated act in the same step. forcerange
+           +-13.75 N m = 16 x 0.955 N m x 0.9, ctrlrange +-19.635 rad/s = 3000 rpm / 16; robot.py
+           overwrites gains and limits from the config. -->
+      <general dyntype="integrator" gaintype="fixed" biastype="affine" gainprm="421.6"
+               biasprm="0 -421.6 -13.42" actearly="true" forcelimited="true"
+               forcerange="-13.75 13.75" ctrllimited="true" ctrlrange="-19.635 19.635"/>
     </default>
   </default>
 
@@ -104,10 +114,10 @@
   </worldbody>
 
   <actuator>
-    <velocity name="act_fl" class="wheel_motor" joint="wheel_fl"/>
-    <velocity name="act_fr" class="wheel_motor" joint="wheel_fr"/>
-    <velocity name="act_rl" class="wheel_motor" joint="wheel_rl"/>
-    <velocity name="act_rr" class="wheel_motor" joint="wheel_rr"/>
+    <general name="act_fl" class="wheel_motor" joint="wheel_fl"/>
+    <general name="act_fr" class="wheel_motor" joint="wheel_fr"/>
+    <general name="act_rl" class="wheel_motor" joint="wheel_rl"/>
+    <general name="act_rr" class="wheel_motor" joint="wheel_rr"/>
   </actuator>
 
   <sensor>
