@@ -32,6 +32,7 @@ from .control.mapper import MapperConfig
 from .control.ppc import PPCConfig
 from .errors import ConfigError
 from .render.video import VideoConfig
+from .sensing import SensingConfig
 from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.trolleys import TrolleyConfig
@@ -41,15 +42,6 @@ CONTROLLERS = ("ppc", "smc", "pid")
 OBSERVERS = ("asmdob", "eso", "none")
 REFERENCES = ("circle", "lemniscate", "waypoints")
 DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2, "batch": 1e-2}
-
-
-@dataclass
-class SensorConfig:
-    """Measurement model of the physics engine."""
-
-    noise_pos: float = field(default=0.0, metadata={"help": "position noise std (m)"})
-    noise_yaw: float = field(default=0.0, metadata={"help": "heading noise std (rad)"})
-    latency: int = field(default=0, metadata={"help": "measurement latency (control ticks)"})
 
 
 @dataclass
@@ -122,7 +114,8 @@ class ScenarioConfig:
     floor: FloorConfig = field(default_factory=FloorConfig)
     mapper: MapperConfig = field(default_factory=MapperConfig)
     video: VideoConfig = field(default_factory=VideoConfig)
-    sensors: SensorConfig = field(default_factory=SensorConfig)
+    # the kinematic default is the paper's perfect state; physics scenarios are realistic
+    sensing: SensingConfig = field(default_factory=lambda: SensingConfig(mode="perfect"))
 
     @property
     def h(self) -> float:
@@ -458,14 +451,24 @@ def _check_physics(cfg: ScenarioConfig) -> None:
         raise ConfigError("floor.patches", str(exc)) from None
     ro = cfg.robot
     _friction("robot.wheel_friction", ro.wheel_friction)
-    for name, unit in (("mass", " kg"), ("wheel_kv", " N*m*s/rad"), ("wheel_torque_limit",
-                       " N*m"), ("wheel_speed_limit", " rad/s")):
+    for name, unit in (("mass", " kg"), ("speed_kp", " N*m*s/rad"), ("speed_ki", " N*m/rad"),
+                       ("gear_ratio", ""), ("wheel_torque_limit", " N*m"),
+                       ("wheel_speed_limit", " rad/s")):
         _positive(f"robot.{name}", getattr(ro, name), unit)
-    _nonneg("robot.wheel_damping", ro.wheel_damping, " N*m*s/rad")
+    for name, unit in (("wheel_damping", " N*m*s/rad"), ("rotor_inertia", " kg*m^2"),
+                       ("gearbox_inertia", " kg*m^2"), ("tyre_stiffness", " N/m (0 = off)"),
+                       ("tyre_damping", " N*s/m")):
+        _nonneg(f"robot.{name}", getattr(ro, name), unit)
+    from .world.trolleys import COUPLINGS
+
     tr = cfg.trolley
     _friction("trolley.caster_friction", tr.caster_friction)
     for name in ("rolling_resistance", "caster_damping", "swivel_damping"):
         _nonneg(f"trolley.{name}", getattr(tr, name))
+    _nonneg("trolley.payload", tr.payload, " kg")
+    _choice("trolley.coupling", tr.coupling, COUPLINGS)
+    _positive("trolley.drawbar_stiffness", tr.drawbar_stiffness, " N/m")
+    _nonneg("trolley.drawbar_damping", tr.drawbar_damping, " N*s/m")
     for name in ("tether_length", "hitch_length"):
         _positive(f"trolley.{name}", getattr(tr, name), " m")
     if len(tr.rope_solref) != 2:
@@ -480,10 +483,11 @@ def _check_physics(cfg: ScenarioConfig) -> None:
     _nonneg("mapper.track_factor", mp.track_factor, " (0 = from the calibration)")
     _positive("mapper.wheel_accel_max", mp.wheel_accel_max, " rad/s^2")
     _nonneg("mapper.wheel_speed_max", mp.wheel_speed_max, " rad/s (0 = the robot's limit)")
-    se = cfg.sensors
-    _nonneg("sensors.noise_pos", se.noise_pos, " m")
-    _nonneg("sensors.noise_yaw", se.noise_yaw, " rad")
-    _nonneg("sensors.latency", se.latency, " control ticks")
+    _friction("mapper.mu", mp.mu)
+    cfg.sensing.check()
+    if cfg.engine == "kinematic" and cfg.sensing.mode != "perfect":
+        raise ConfigError("sensing.mode", f"{cfg.sensing.mode!r} needs a physics engine "
+                          "(mujoco, batch); allowed with the kinematic engine: perfect")
 
 
 def _check_initial(cfg: ScenarioConfig) -> None:

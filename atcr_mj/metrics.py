@@ -1,8 +1,7 @@
 """Metrics of one run, computed from its trace only (never by simulating again).
 
-All tracking errors are those of the *true* pose when the engine records one (``q_true``,
-physics runs), so that sensor noise and latency do not grade themselves; otherwise of the
-recorded ``e`` (the controller's own, measured error).
+All tracking errors are those of the *true* pose ``q`` (the controller sees the estimate
+``q_est``), so that sensing errors do not grade themselves.
 
 * ``error.{x,y,theta}.{rms,max,mean}`` — statistics of the absolute error ``|e_i(t)|`` over
   the whole run, as in the paper's Table 1 (``e_3 = wrap(θ − φ)``).
@@ -16,6 +15,9 @@ recorded ``e`` (the controller's own, measured error).
   ticks), ``slip.lateral_mean`` (mean |body side-slip velocity|, m/s), ``slip.yaw_rate_ratio``
   (median of measured / applied yaw rate where |ω| > 0.1 rad/s), and ``saturation_fraction``
   (share of ticks where the mapper limited the command or a wheel torque was at its limit).
+* ``localization.{rmse_xy,rmse_theta,max_xy}`` — the estimate against the truth:
+  ``sqrt(mean(|p̂ − p|²))`` (m) and the RMS of ``wrap(θ̂ − θ)`` (rad); zero with perfect sensing.
+* ``hitch_force.{peak,mean}`` — the force of the chain on the robot's hitch (N), physics runs.
 * ``status`` — ``diverged`` (the engine reported a fault), else ``funnel_violated``, else
   ``ok``.
 """
@@ -35,21 +37,10 @@ def _stats(a: np.ndarray) -> dict:
     return {"rms": float(np.sqrt(np.mean(a**2))), "max": float(a.max()), "mean": float(a.mean())}
 
 
-def true_error(trace: Trace) -> np.ndarray:
-    """``[x − x_d, y − y_d, wrap(θ − φ)]`` of run 0 from the true pose, else the recorded e."""
-    if "q_true" not in trace.data:
-        return trace["e"][:, 0]
-    q = trace["q_true"][:, 0]
-    e = np.empty_like(q)
-    e[:, :2] = q[:, :2] - trace["p_ref"][:, 0]
-    e[:, 2] = wrap_angle(q[:, 2] - trace["phi"][:, 0])
-    return e
-
-
 def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
     """Metrics of run 0 of ``trace`` (see the module docstring)."""
     t = trace.t
-    e = true_error(trace)
+    e = trace["e"][:, 0]  # the true pose's error (engines.base.true_error)
     bound = trace["bound"][:, 0]
     out: dict = {"duration_s": float(t[-1]) if len(t) else 0.0, "ticks": int(len(t))}
     out["error"] = {ax: _stats(e[:, i]) for i, ax in enumerate(AXES)}
@@ -83,6 +74,17 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
         "settle_s": settle,
         "settle_tol": settle_tol,
     }
+    if "q_est" in trace.data:
+        dq = trace["q_est"][:, 0] - trace["q"][:, 0]
+        dxy = np.hypot(dq[:, 0], dq[:, 1])
+        out["localization"] = {
+            "rmse_xy": float(np.sqrt(np.mean(dxy**2))),
+            "rmse_theta": float(np.sqrt(np.mean(wrap_angle(dq[:, 2]) ** 2))),
+            "max_xy": float(dxy.max()),
+        }
+    if "hitch_force" in trace.data:
+        f = trace["hitch_force"][:, 0]
+        out["hitch_force"] = {"peak": float(f.max()), "mean": float(f.mean())}
     if "slip_long" in trace.data:
         slip = trace["slip_long"][:, 0]
         moving = np.abs(trace["wheel_speed"][:, 0]).max(axis=1) > 0.5

@@ -25,6 +25,7 @@ from .engines.base import closed_loop
 from .engines.kinematic import KinematicPlant
 from .errors import ConfigError
 from .factory import make_controller, make_funnel, make_observer, make_reference
+from .sensing import Sensing
 from .trace import Trace, atomic_write
 
 
@@ -69,8 +70,13 @@ def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
     reference, funnel = make_reference(c0), make_funnel(c0)
     controller, observer = make_controller(c0, funnel), make_observer(c0)
     q0 = np.concatenate([initial_state(c, controller, reference) for c in cfgs])
+
+    def make_sensing(p) -> Sensing:  # after the plant's reset: it knows its wheel radius
+        return Sensing(c0.sensing, c0.h, getattr(p, "wheel_radius", 0.0),
+                       [c.seed for c in cfgs])
+
     return closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h, q0,
-                       progress=progress)
+                       make_sensing, progress=progress)
 
 
 def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
@@ -113,9 +119,9 @@ def provenance(cfg: ScenarioConfig, trace: Trace) -> dict:
 # Config keys that may differ between the simulations of one batch: they change the plant,
 # its start or its noise, not the controller, observer, reference or model structure.
 PER_SIM_KEYS = ("name", "description", "seed", "initial.", "floor.mu", "floor.patches",
-                "trolley.mass", "trolley.rolling_resistance", "trolley.caster_damping",
-                "trolley.caster_friction", "robot.mass", "robot.wheel_friction",
-                "mapper.track_factor", "sensors.noise_pos", "sensors.noise_yaw")
+                "trolley.mass", "trolley.payload", "trolley.rolling_resistance",
+                "trolley.caster_damping", "trolley.drawbar_stiffness", "trolley.drawbar_damping",
+                "robot.mass", "robot.wheel_friction", "mapper.track_factor", "mapper.mu")
 
 
 def batch_key(cfg: ScenarioConfig) -> str:
@@ -182,10 +188,10 @@ def fault_record(trace: Trace) -> dict:
     """What ended a diverged run: the message, when, and the last finite recorded state.
 
     ``time_s`` is the end of the control period in which the fault was detected; the last
-    state is the ground-truth pose ``[x, y, θ]`` (physics) or the measured one (kinematic) of
-    the last recorded tick, at ``last_state_time_s``.
+    state is the true pose ``[x, y, θ]`` of the last recorded tick, at
+    ``last_state_time_s``.
     """
-    q = trace["q_true"] if "q_true" in trace.data else trace["q"]
+    q = trace["q"]
     ok = np.nonzero(np.all(np.isfinite(q[:, 0]), axis=1))[0]
     last = int(ok[-1]) if len(ok) else None
     return {"message": trace.fault, "time_s": trace.fault_time,

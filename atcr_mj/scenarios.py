@@ -58,20 +58,22 @@ def tune_lemniscate() -> ScenarioConfig:
 
 PHYSICS_GAINS: dict[str, str] = {
     # The 1 kHz kinematic gains of the defaults are too fast for a 100 Hz loop closed through
-    # wheel servos, skid and a towed load (period-2 oscillation of ω). This set was chosen on
-    # ``tune_physics`` (tools/tune_gains.py physics), never on the acceptance scenarios.
-    "ppc.k1": "2.0",
-    "ppc.k1_theta": "8.0",
+    # wheel drives, skid, a towed load and realistic sensing (period-2 oscillation of ω; an
+    # observer fast enough to amplify the EKF's 10 Hz fix corrections). This set was chosen on
+    # ``tune_physics`` (tools/tune_gains.py physics, physics_pid, physics_eso), never on the
+    # acceptance scenarios.
+    "ppc.k1": "1.0",
+    "ppc.k1_theta": "4.0",
     "ppc.delta": "0.02",
     "mapper.wheel_accel_max": "100",
-    "asmdob.lambda2": "10",
-    "asmdob.lambda0": "0.05",
+    "asmdob.lambda2": "3",
+    "asmdob.lambda0": "0.2",
     "asmdob.kd": "0.5",
     "asmdob.delta": "0.02",
-    "eso.omega_o": "10",
+    "eso.omega_o": "2",
     "pid.kp": "4.0",
     "pid.ki": "2.0",
-    "pid.kp_theta": "8.0",
+    "pid.kp_theta": "2.0",
     "smc.k": "2.0",
     "smc.delta": "0.02",
 }
@@ -83,15 +85,20 @@ def use_physics(cfg: ScenarioConfig) -> ScenarioConfig:
 
     cfg.engine = "mujoco"
     cfg.disturbance.paper = False  # the plant makes its own disturbance
+    cfg.sensing.mode = "realistic"  # encoders + gyro + delayed lidar fixes, fused by an EKF
     for k, v in PHYSICS_GAINS.items():
         apply_override(cfg, k, v)
     return cfg
 
 
 def with_engine(cfg: ScenarioConfig, engine: str | None) -> ScenarioConfig:
-    """``--engine``: a physics engine on a kinematic scenario also takes the 100 Hz gains."""
+    """``--engine``: a physics engine on a kinematic scenario also takes the 100 Hz gains and
+    realistic sensing; the kinematic engine on a physics scenario has the paper's perfect
+    state (it has no wheels for encoders to count)."""
     if engine in ("mujoco", "batch") and cfg.engine == "kinematic":
         use_physics(cfg)
+    if engine == "kinematic":
+        cfg.sensing.mode = "perfect"
     if engine is not None:
         cfg.engine = engine
     return cfg

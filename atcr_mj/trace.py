@@ -1,10 +1,12 @@
 """The recorded time series of a run: what metrics, plots, video and reports read.
 
 Arrays have a leading time axis ``K`` and a batch axis ``N``: ``q`` is ``(K, N, 3)``. A
-saved ``trace.npz`` holds one run (``N = 1`` squeezed away): ``t (K,)``, ``q (K, 3)``,
-``q_ref (K, 3)`` = ``[x_d, y_d, φ]``, ``e``, ``u`` (commanded), ``u_applied``, ``d_true``,
-``d_hat``, ``rho``, ``bound`` (``ε ρ``), ``margin`` (``1 − |e|/(ε ρ)``), and any engine extras
-(slip, wheel speeds, torques) under their own names.
+saved ``trace.npz`` holds one run (``N = 1`` squeezed away): ``t (K,)``, ``q (K, 3)`` (the
+true pose), ``q_est`` (the estimate the controller and observer saw), ``q_ref (K, 3)`` =
+``[x_d, y_d, φ]``, ``e`` (error of the true pose), ``e_est`` (the controller's own error, of
+the estimate), ``u`` (commanded), ``u_applied``, ``d_true``, ``d_hat``, ``rho``, ``bound``
+(``ε ρ``), ``margin`` (``1 − |e|/(ε ρ)``), and any engine extras (slip, wheel speeds,
+torques, hitch force) under their own names.
 """
 
 from __future__ import annotations

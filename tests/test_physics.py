@@ -77,9 +77,13 @@ def test_slip_is_recorded_and_visible_in_turns(turn_run):
 
 
 def test_straight_driving_has_a_small_lumped_disturbance():
+    """A property of the plant: perfect sensing, so that the command is smooth (with the
+    estimate's 10 Hz fix corrections in the loop, d_true also holds the wheel drives' lag
+    behind a command that changes every tick)."""
     cfg = scenarios.get("friction_step")
     cfg.floor.mu_step_time = -1.0
     cfg.duration = 6.0
+    cfg.sensing.mode = "perfect"
     res = run(cfg)
     t = res.trace.t
     cruise = (t > 3.0) & (t < 6.0)  # on the 8 m straight, after the start-up

@@ -81,7 +81,10 @@ BAD_INPUT = [
     ([*PAPER, "--set", "eso.omega_o=0"], "eso.omega_o", "must be > 0"),
     ([*PAPER, "--set", "pid.kp=-1"], "pid.kp", "must be >= 0"),
     ([*PAPER, "--set", "smc.K=-0.3"], "smc.K", "must be >= 0"),
-    ([*TOW, "--set", "sensors.noise_pos=-0.1"], "sensors.noise_pos", "must be >= 0"),
+    ([*TOW, "--set", "sensing.fix_sigma_xy=-0.1"], "sensing.fix_sigma_xy",
+     "must be a finite number > 0"),
+    ([*TOW, "--set", "sensing.mode=gps"], "sensing.mode", "allowed: realistic, perfect"),
+    ([*PAPER, "--set", "sensing.mode=realistic"], "sensing.mode", "needs a physics engine"),
     # initial error outside the funnel (paper_circle: reference (1, 0) at t = 0, rho0 1.5)
     ([*PAPER, "--set", "initial.x=3"], "initial.x", "outside the funnel by 0.5"),
     ([*PAPER, "--set", "initial.y=-2"], "initial.y", "allowed: y in (-1.5, 1.5)"),
@@ -119,16 +122,12 @@ def test_every_scenario_validates_on_every_engine():
 
     for name in scenarios.REGISTRY:
         for engine in ("kinematic", "mujoco", "batch"):
-            cfg = scenarios.get(name)
-            if engine != "kinematic" and cfg.engine == "kinematic":
-                scenarios.use_physics(cfg)
-            cfg.engine = engine
-            validate(cfg)
+            validate(scenarios.with_engine(scenarios.get(name), engine))  # what --engine does
 
 
 # ----------------------------------------------------------------------------- faults
 
-UNSTABLE = ["--set", "robot.wheel_kv=1e9", "--set", "robot.wheel_torque_limit=1e9"]
+UNSTABLE = ["--set", "robot.speed_ki=1e9", "--set", "robot.wheel_torque_limit=1e9"]
 
 
 def _metrics(out: Path) -> dict:
@@ -225,10 +224,10 @@ def _tow(duration=1.0, **sets):
 def test_simulate_many_isolates_an_unstable_simulation(same_batch):
     stable = _tow()
     if same_batch:  # a per-simulation parameter: both share one mujoco.batch.Batch
-        bad = _tow(trolley__mass=1e6)
+        bad = _tow(trolley__drawbar_stiffness=1e10)  # explicit spring: blows up at 2 ms
         assert run_mod.batch_key(bad) == run_mod.batch_key(stable)
     else:
-        bad = _tow(robot__wheel_kv=1e9, robot__wheel_torque_limit=1e9)
+        bad = _tow(robot__speed_ki=1e9, robot__wheel_torque_limit=1e9)
     (tr_ok, w_ok), (tr_bad, w_bad) = run_mod.simulate_many([stable, bad])
     m_ok = run_mod.evaluate(stable, tr_ok, w_ok)
     m_bad = run_mod.evaluate(bad, tr_bad, w_bad)
@@ -276,10 +275,8 @@ def _assert_identical(a: Path, b: Path) -> None:
 @pytest.mark.parametrize("argv", [
     [*PAPER, "--set", "duration=1", "--set", "disturbance.noise_std=[0.1,0.1,0.05]",
      "--seed", "11"],
-    [*TOW, "--set", "duration=1", "--set", "sensors.noise_pos=0.002", "--set",
-     "sensors.noise_yaw=0.002", "--seed", "7"],
-    [*TOW, "--engine", "batch", "--set", "duration=1", "--set", "sensors.noise_pos=0.002",
-     "--seed", "7"],
+    [*TOW, "--set", "duration=1", "--seed", "7"],  # realistic sensing: seeded noise
+    [*TOW, "--engine", "batch", "--set", "duration=1", "--seed", "7"],
 ], ids=["kinematic", "mujoco", "batch"])
 def test_same_config_and_seed_give_bit_identical_outputs(tmp_path, capsys, argv):
     a, b = _run_twice(tmp_path, argv)
@@ -304,15 +301,16 @@ def test_provenance_records_versions_and_model_hash(tmp_path, capsys):
 
 
 def test_seed_changes_the_noise():
-    a = run_mod.simulate(_tow(0.3, sensors__noise_pos=0.002, seed=1))
-    b = run_mod.simulate(_tow(0.3, sensors__noise_pos=0.002, seed=2))
-    assert not np.array_equal(a["q"], b["q"])
+    a = run_mod.simulate(_tow(0.3, seed=1))
+    b = run_mod.simulate(_tow(0.3, seed=2))
+    assert not np.array_equal(a["q_est"], b["q_est"])
+    assert not np.array_equal(a["q"], b["q"])  # the estimate feeds back into the truth
 
 
 def _batch_cfgs() -> list:
     cfgs = []
     for i, mu in enumerate((0.8, 0.5, 0.3)):
-        c = _tow(1.0, seed=i, sensors__noise_pos=0.002)
+        c = _tow(1.0, seed=i)  # realistic sensing: seeded noise per row
         c.floor.mu = mu
         cfgs.append(c)
     return cfgs

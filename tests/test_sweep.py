@@ -202,8 +202,10 @@ def test_resumed_sweep_skips_done_rows_and_refuses_another_spec(small_sweep, mon
 
 
 def test_diverged_row_is_failed_and_the_others_complete(tmp_path):
-    # a 1000 t trolley flips the robot within a second (MuJoCo fault -> status diverged)
-    rows = sw.sweep("tow_circle", {"trolley.mass": [30.0, 1e6]}, [("ppc", "asmdob")],
+    # a drawbar of 1e10 N/m is far too stiff for the explicit spring at 2 ms: the simulation
+    # blows up at once (MuJoCo fault -> status diverged)
+    rows = sw.sweep("tow_circle", {"trolley.drawbar_stiffness": [5e4, 1e10]},
+                    [("ppc", "asmdob")],
                     fixed={"duration": "1.0"}, out=tmp_path / "d")
     ok, bad = rows
     assert not ok["failed"] and ok["status"] in ("ok", "funnel_violated")

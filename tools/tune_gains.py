@@ -35,13 +35,14 @@ GRIDS = {
     # above the φ̇ error that the estimate error d̃ causes, about k1·|d̃|/v)
     "heading": ("ppc", "asmdob", {"observer": ["asmdob", "eso"],
                                    "ppc.k1_theta": [20, 50, 100]}),
-    # physics (100 Hz, MuJoCo) on tune_physics
-    "physics": ("ppc", "asmdob", {"ppc.k1": [1, 2, 4], "ppc.k1_theta": [2, 4, 8],
-                                   "asmdob.lambda2": [10, 30, 100],
-                                   "mapper.wheel_accel_max": [40, 100]}),
+    # physics (100 Hz, MuJoCo, realistic sensing: the observers see the EKF's estimate, whose
+    # 10 Hz fix corrections they must not amplify) on tune_physics
+    "physics": ("ppc", "asmdob", {"ppc.k1": [1, 2, 4], "ppc.k1_theta": [4, 8],
+                                   "asmdob.lambda0": [0.05, 0.2], "asmdob.lambda2": [3, 10],
+                                   "asmdob.c1": [5, 20]}),
     "physics_pid": ("pid", "none", {"pid.kp": [1, 2, 4], "pid.ki": [0.5, 1, 2],
                                      "pid.kp_theta": [2, 4, 8]}),
-    "physics_eso": ("ppc", "eso", {"eso.omega_o": [5, 10, 20, 40]}),
+    "physics_eso": ("ppc", "eso", {"eso.omega_o": [2, 5, 10, 20]}),
 }
 SCENARIO = {"physics": "tune_physics", "physics_pid": "tune_physics",
             "physics_eso": "tune_physics"}

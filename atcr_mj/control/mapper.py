@@ -38,10 +38,20 @@ CALIBRATION_FILE = Path(__file__).resolve().parents[2] / "models" / "calibration
 class MapperConfig:
     track_factor: float = field(
         default=0.0,
-        metadata={"help": "effective-track factor chi; 0 = from the calibration, 1 = ideal"},
+        metadata={"help": "effective-track factor chi; 0 = from the calibration at mapper.mu "
+                  "and the towed trolley count, 1 = ideal"},
+    )
+    mu: float = field(
+        default=0.6,
+        metadata={"help": "floor friction the mapper assumes for chi(mu); never the true floor "
+                  "mu (assumption: the operator's nominal value for a dry terminal floor; "
+                  "rubber on dry sealed concrete 0.6-0.85, Engineering ToolBox friction table)"},
     )
     wheel_accel_max: float = field(
-        default=40.0, metadata={"help": "wheel acceleration limit (rad/s^2)"}
+        default=40.0, metadata={"help": "wheel acceleration limit of the command (rad/s^2); "
+                                "a controller setting, not a physical parameter (the physics "
+                                "scenarios use 100: 8 m/s^2 at the rim, above the tyres' "
+                                "mu*g, so it does not limit traction)"}
     )
     wheel_speed_max: float = field(
         default=0.0, metadata={"help": "wheel speed limit (rad/s); 0 = the robot's limit"}
@@ -55,13 +65,28 @@ def load_calibration(path: Path = CALIBRATION_FILE) -> dict | None:
     return json.loads(path.read_text())
 
 
-def chi_of_mu(mu: Array | float, calibration: dict | None) -> Array:
-    """``χ(μ)`` from the calibration's polynomial (clipped to its μ range), 1 without one."""
+def chi_of_mu(mu: Array | float, calibration: dict | None, trolleys: int = 0) -> Array:
+    """``χ(μ)`` from the calibration's polynomial (clipped to its μ range), 1 without one.
+
+    With a chain of ``trolleys`` and per-chain fits in the calibration (``by_trolleys``),
+    ``χ`` is interpolated linearly in the trolley count between the calibrated counts (and
+    held beyond them); otherwise the robot-alone fit is used.
+    """
     mu = np.asarray(mu, dtype=float)
     if calibration is None:
         return np.ones_like(mu)
-    lo, hi = calibration["mu_range"]
-    return np.maximum(np.polyval(calibration["chi_poly"], np.clip(mu, lo, hi)), 1.0)
+
+    def fit(c: dict) -> Array:
+        lo, hi = c["mu_range"]
+        return np.maximum(np.polyval(c["chi_poly"], np.clip(mu, lo, hi)), 1.0)
+
+    by = calibration.get("by_trolleys")
+    if not by:
+        return fit(calibration)
+    counts = sorted(int(k) for k in by)
+    chis = np.array([fit(by[str(k)]) for k in counts])
+    return np.asarray(np.interp(trolleys, counts, chis)) if mu.ndim == 0 else np.array(
+        [np.interp(trolleys, counts, chis[:, j]) for j in range(mu.size)]).reshape(mu.shape)
 
 
 class WheelMapper:

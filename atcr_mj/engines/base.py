@@ -1,15 +1,22 @@
 """The plant interface every engine implements, and the closed loop they all share.
 
 An engine only advances a plant. :func:`closed_loop` drives any plant with any controller
-and observer at the control period ``h`` with zero-order hold::
+and observer at the control period ``h`` with zero-order hold. Between plant and control sits
+the sensing model (:mod:`atcr_mj.sensing`): the controller and the observer see the
+*estimated* pose ``q̂``, never the truth; the trace records both, and metrics use the truth::
 
     for k = 0 … K:
-        q_k      = plant.measure()
-        d̂_k      = observer.update(q_k, u_{k−1}^applied)      # anti-windup: applied input
-        u_k      = controller(t_k, q_k, ref(t_k), d̂_k)
+        truth_k  = plant.truth()                              # q, gyro rate, wheel angles
+        q̂_k      = sensing.update(k, truth_k)                 # perfect: q̂ = q
+        d̂_k      = observer.update(q̂_k, u_{k−1}^applied)      # anti-windup: applied input
+        u_k      = controller(t_k, q̂_k, ref(t_k), d̂_k)
         u_k^app  = plant.apply(u_k)                           # saturation, wheel mapping
-        record tick k
+        record tick k (d_true_k: the disturbance of [t_{k−1}, t_k] under u_{k−1}^applied)
         plant.advance(h)                                      # physics substeps / RK4
+
+``d_true_k`` and ``d̂_k`` describe the same period and the same input: the observer's update
+at tick ``k`` integrates over ``[t_{k−1}, t_k]`` with ``u_{k−1}``, and so does the plant's
+ground truth (see :meth:`Plant.d_true`).
 
 A plant reports divergences (non-finite state, solver warnings, a flipped robot) per
 simulation through :meth:`Plant.fault`. A diverged simulation is frozen and its trace ends
@@ -18,14 +25,17 @@ at its last healthy tick; the others go on, and the loop stops when none is left
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 
 from ..control.controller import Controller
 from ..control.funnel import Funnel
+from ..control.kinematics import wrap_angle
 from ..control.observer import Observer
 from ..control.reference import RefSample
+from ..sensing import Sensing
 from ..trace import Trace
 
 Array = np.ndarray
@@ -36,13 +46,18 @@ class Plant(Protocol):
 
     def reset(self, q0: Array) -> None: ...
 
-    def measure(self) -> Array: ...
+    def truth(self) -> dict[str, Array]:
+        """Ground truth the sensing model measures: ``q`` (N, 3) always; physics plants add
+        ``yaw_rate`` (N,) and ``wheel_angle`` (N, 4)."""
+        ...
 
     def apply(self, u_cmd: Array, t: float) -> Array: ...
 
     def advance(self, h: float) -> None: ...
 
-    def d_true(self, t: float) -> Array: ...
+    def d_true(self, t: float) -> Array:
+        """The lumped disturbance of the period that ended at ``t`` (zero at ``t = 0``)."""
+        ...
 
     def extras(self) -> dict[str, Array]: ...
 
@@ -58,13 +73,21 @@ def closed_loop(
     duration: float,
     h: float,
     q0: Array,
+    make_sensing: Callable[[Plant], Sensing],
     progress: bool = False,
 ) -> Trace:
-    """Run the loop above for ``round(duration / h)`` periods and return the trace."""
+    """Run the loop above for ``round(duration / h)`` periods and return the trace.
+
+    ``make_sensing(plant)`` builds the sensing model once the plant is reset (it may need
+    the plant's geometry, e.g. the wheel radius).
+    """
     K = int(round(duration / h))
     n = q0.shape[0]
     plant.reset(q0)
-    q = plant.measure()
+    sensing = make_sensing(plant)
+    truth = plant.truth()
+    sensing.reset(truth["q"])
+    q = sensing.update(0, truth)
     observer.reset(q)
     controller.reset(q)
     u_app = np.zeros((n, 2))
@@ -80,7 +103,7 @@ def closed_loop(
     alive = np.ones(n, dtype=bool)
     for k in range(K + 1):
         t = times[k]
-        bad = ~np.all(np.isfinite(q), axis=1)
+        bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(truth["q"]), axis=1))
         for i in np.nonzero(bad & alive)[0]:
             faults[i], length[i], alive[i] = "non-finite state", k, False
         if not alive.any():
@@ -91,8 +114,11 @@ def closed_loop(
         out = controller(t, q, ref, d_hat, d_hat_dot)
         u_app = plant.apply(out.u, t)
         rec.put(
-            k, t=t, q=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
-            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=out.e, u=out.u,
+            k, t=t, q=truth["q"], q_est=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
+            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=true_error(truth["q"], ref,
+                                                                           out.phi),
+            e_est=out.e, q_est_std=np.sqrt(np.diagonal(sensing.covariance, axis1=1, axis2=2)),
+            u=out.u,
             u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
             rho=rho[k], bound=bound[k], extras=plant.extras(),
         )
@@ -107,7 +133,8 @@ def closed_loop(
                 faults[i], length[i], alive[i] = msgs[i], k + 1, False
         if not alive.any():
             break
-        q = plant.measure()
+        truth = plant.truth()
+        q = sensing.update(k + 1, truth)
     if bar is not None:
         bar.close()
     trace = rec.truncate(int(length.max()))
@@ -115,6 +142,15 @@ def closed_loop(
     trace.faults = faults
     trace.fault_times = [float(length[i] * h) if faults[i] else None for i in range(n)]
     return trace
+
+
+def true_error(q: Array, ref: RefSample, phi: Array) -> Array:
+    """``e = [x − x_d, y − y_d, wrap(θ − φ)]`` of the true pose (the controller's own error,
+    from the estimate, is recorded as ``e_est``)."""
+    e = np.empty_like(q)
+    e[:, :2] = q[:, :2] - ref.p
+    e[:, 2] = wrap_angle(q[:, 2] - phi)
+    return e
 
 
 def _progress(total: int, enabled: bool):

@@ -34,8 +34,8 @@ class KinematicPlant:
         self.u = np.zeros((self.n, 2))
         self.t = 0.0
 
-    def measure(self) -> Array:
-        return self.q.copy()
+    def truth(self) -> dict[str, Array]:
+        return {"q": self.q.copy()}
 
     def apply(self, u_cmd: Array, t: float) -> Array:
         u = u_cmd.copy()
@@ -66,6 +66,7 @@ class KinematicPlant:
         self.q, self.t = q, t + h
 
     def d_true(self, t: float) -> Array:
+        """The injected ``d_v(t)`` itself (exogenous: it does not depend on the input)."""
         return self.dist(t)
 
     def extras(self) -> dict[str, Array]:

@@ -14,24 +14,31 @@ below is shared:
 
 Per control tick of period ``h`` (a whole multiple of the model's 2 ms step):
 
-* **measure** — ``q = [x, y, θ]`` from the sensors (``base_pos``, yaw of ``base_quat``,
-  unwrapped so θ is continuous), with optional seeded Gaussian noise (one generator per
-  simulation, seeded by its ``seed``) and a latency of ``sensors.latency`` ticks;
+* **truth** — the true pose ``q = [x, y, θ]`` from the base's free joint (``qpos``: the state
+  at the tick itself; θ unwrapped so it is continuous), its body yaw rate (``qvel``) and the
+  four wheel angles. The sensing model (:mod:`atcr_mj.sensing`) turns these into the
+  estimate the controller sees;
 * **apply** — the :class:`~atcr_mj.control.mapper.WheelMapper` turns ``(v, ω)`` into four
-  wheel-speed servo commands (curvature-keeping limits); the limited ``(v, ω)`` is returned
-  as the applied input, which the observer uses (anti-windup);
+  wheel-speed commands for the wheel drives (curvature-keeping limits); the limited
+  ``(v, ω)`` is returned as the applied input, which the observer uses (anti-windup);
 * **advance** — the floor friction schedule is applied, then ``h / dt`` physics steps run
   with the wheel commands held (zero-order hold).
 
-Recorded per tick: the ground-truth lumped disturbance
-``d_true = q̇_measured − T(θ) u_applied`` with ``q̇ = [v_x, v_y]`` of the world-frame velocity
-sensor and the gyro's yaw rate (``u_applied`` equals the controller's command unless the
-mapper limited it), the per-wheel longitudinal slip ratio
+Ground truth of the lumped disturbance, the mean of ``q̇ − T(θ) u`` over the control period
+``[t_{k−1}, t_k]`` under the input that acted in it, ``u_{k−1}`` (recorded at tick ``k``,
+zero at ``k = 0``; the observer's update at tick ``k`` covers the same period with the same
+input)::
+
+    d_true,k = (q_k − q_{k−1}) / h − (1/h) ∫ T(θ(t)) dt · u_{k−1}
+             = (q_k − q_{k−1}) / h − [v c̄, v s̄, ω],
+    c̄ = cos θ̄ · sinc(Δθ/2),  s̄ = sin θ̄ · sinc(Δθ/2)   (θ linear over the period,
+                                                       θ̄ its midpoint, Δθ = θ_k − θ_{k−1})
+
+Also recorded: the per-wheel longitudinal slip ratio
 ``(r ω_w − v_w) / max(|r ω_w|, |v_w|, 0.05 m/s)`` with ``v_w = v_x^body − ω_z y_w`` the
 contact-point speed, the body side-slip velocity ``v_y^body``, the yaw-rate ratio (measured
-/ applied ω), wheel speeds, commands, actuator torques, saturation and the full ``qpos``
-(for the video). As with ``mj_step``, sensor values describe the state before the last
-physics substep.
+/ applied ω), wheel speeds, commands, actuator torques, saturation, the force of the chain
+on the hitch and the full ``qpos`` (for the video).
 
 Faults end a simulation (``status: diverged``): a non-finite state, a MuJoCo error or
 warning (bad qacc/qvel/qpos — MuJoCo then resets the simulation —, contact or constraint
@@ -40,14 +47,14 @@ buffer full), the base tilted more than 60° or lifted more than 0.5 m off the f
 
 from __future__ import annotations
 
-from collections import deque
-
 import mujoco
 import numpy as np
 
 from ..control.kinematics import unwrap_towards
 from ..control.mapper import WheelMapper, chi_of_mu, load_calibration
 from ..errors import ConfigError
+from ..world.robot import clamp_speed_integrators
+from ..world.trolleys import hitch_force
 
 Array = np.ndarray
 
@@ -70,6 +77,18 @@ def yaw_of_quat(q: Array) -> Array:
     """Yaw of quaternions ``[w, x, y, z]`` (…, 4)."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
+    """Mean lumped disturbance ``(1/h)∫(q̇ − T(θ)u) dt`` over one period with θ linear in t.
+
+    ``q0``, ``q1`` (N, 3) are the poses at the period's ends, ``u`` (N, 2) the input held
+    over it. ``(1/h)∫cos θ dt = cos θ̄ · sinc(Δθ/2)`` and likewise for sin (module docstring).
+    """
+    dq = q1 - q0
+    mid = q0[:, 2] + 0.5 * dq[:, 2]
+    s = np.sinc(dq[:, 2] / (2 * np.pi)) * u[:, 0]  # np.sinc(x) = sin(πx)/(πx)
+    return dq / h - np.column_stack([np.cos(mid) * s, np.sin(mid) * s, u[:, 1]])
 
 
 # ----------------------------------------------------------------------------- steppers
@@ -122,11 +141,19 @@ class DataStepper:
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
         self.models[i].geom_friction[geoms, 0] = mu
 
+    def act(self, cols: Array) -> Array:
+        return np.array([d.act[cols] for d in self.datas])
+
+    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
+        for i, a in zip(ids, act, strict=True):
+            self.datas[i].act[cols] = a
+
 
 class BatchStepper:
     """All simulations in one ``mujoco.batch.Batch`` (one compiled model each)."""
 
-    FIELDS = ("sensordata", "qpos", "qvel", "actuator_force", "xpos", "xmat", "time", "ctrl")
+    FIELDS = ("sensordata", "qpos", "qvel", "actuator_force", "xpos", "xmat", "time", "ctrl",
+              "act")
 
     def __init__(self, scenes, base_body: int, nthread: int = 0) -> None:
         import mujoco.batch
@@ -173,6 +200,12 @@ class BatchStepper:
         self.models[i].geom_friction[geoms, 0] = mu
         self._dirty = True  # the batch reads the models again (once) before the next step
 
+    def act(self, cols: Array) -> Array:
+        return self.f["act"][:, cols].copy()
+
+    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
+        self.f["act"][np.ix_(ids, cols)] = act
+
 
 # ----------------------------------------------------------------------------- plant
 
@@ -184,10 +217,9 @@ def _check_batchable(cfgs) -> None:
             raise ValueError("simulations of one batch must share trolleys and floor patches")
         if c.h != first.h or c.robot.wheel_speed_limit != first.robot.wheel_speed_limit:
             raise ValueError("simulations of one batch must share control_dt and robot limits")
-        if (c.mapper.wheel_accel_max, c.mapper.wheel_speed_max, c.sensors.latency) != (
-                first.mapper.wheel_accel_max, first.mapper.wheel_speed_max,
-                first.sensors.latency):
-            raise ValueError("simulations of one batch must share mapper limits and latency")
+        if (c.mapper.wheel_accel_max, c.mapper.wheel_speed_max) != (
+                first.mapper.wheel_accel_max, first.mapper.wheel_speed_max):
+            raise ValueError("simulations of one batch must share mapper limits")
 
 
 class PhysicsPlant:
@@ -202,7 +234,6 @@ class PhysicsPlant:
         _check_batchable(self.cfgs)
         self.n = len(self.cfgs)
         self.stepper_kind, self.nthread = stepper, nthread
-        self.rngs = [np.random.default_rng(c.seed) for c in self.cfgs]
 
     # ------------------------------------------------------------------ set-up
     def reset(self, q0: Array) -> None:
@@ -228,8 +259,9 @@ class PhysicsPlant:
         self.stepper = (BatchStepper(scenes, base, self.nthread) if self.stepper_kind == "batch"
                         else DataStepper(scenes, base))
         cal = load_calibration()
+        # the mapper assumes the configured floor μ (mapper.mu), never the true one
         chi = np.array([c.mapper.track_factor if c.mapper.track_factor > 0
-                        else float(chi_of_mu(c.floor.mu, cal)) for c in self.cfgs])
+                        else float(chi_of_mu(c.mapper.mu, cal, c.trolleys)) for c in self.cfgs])
         mc = cfg.mapper
         self.mapper = WheelMapper(info.wheel_radius, info.track, chi,
                                   mc.wheel_speed_max or cfg.robot.wheel_speed_limit,
@@ -240,55 +272,48 @@ class PhysicsPlant:
         self.wdof = np.asarray(info.wheel_dof_adrs)
         self.y_w = np.array([1, -1, 1, -1]) * info.half_track  # fl, fr, rl, rr
         self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.cfgs])
+        # the wheel drives' PI integrators (activations), clamped once per tick (anti-windup)
+        m0 = scenes[0].model
+        self.act_cols = np.asarray(m0.actuator_actadr[self.act])
+        self.kp = np.array([[c.robot.speed_kp] for c in self.cfgs])
+        self.ki = np.array([[c.robot.speed_ki] for c in self.cfgs])
         self.floor_ids = np.asarray(info.floor_geom_ids)
         self._mu_now = [None] * self.n
-        self._noisy = [i for i, c in enumerate(self.cfgs)
-                       if c.sensors.noise_pos > 0 or c.sensors.noise_yaw > 0]
         # friction schedule: write every floor's μ once, then only at each run's step time
         self._mu_pending = list(range(self.n))
         self.alive = np.ones(self.n, dtype=bool)
         self.faults: list[str | None] = [None] * self.n
         self._theta = q0[:, 2].astype(float).copy()
-        self._queue: deque = deque(maxlen=max(c.sensors.latency for c in self.cfgs) + 1)
+        self.wheel_radius = info.wheel_radius
+        self._qadr, self._dadr = info.base_qpos_adr, info.base_dof_adr
+        self._wq = np.asarray(info.wheel_qpos_adrs)
         self.u_app = np.zeros((self.n, 2))
+        self._d_true = np.zeros((self.n, 3))
         self.wheel_cmd = np.zeros((self.n, 4))
         self.limited = np.zeros(self.n, dtype=bool)
         self._warn0 = None
         self._read()
 
     # ------------------------------------------------------------------ sensing
-    def _sensor(self, sd: Array, name: str) -> Array:
-        a = self.info.sensor_adr[name]
-        return sd[:, a : a + self.info.sensor_dim[name]]
-
     def _read(self) -> None:
-        """Ground truth from the sensors (no noise), then the noisy, delayed measurement."""
+        """The state after the last step: the true pose at the tick (``qpos``), velocities."""
         s = self.state = self.stepper.read()
-        sd = s["sensordata"]
         if self._warn0 is None:
             self._warn0 = s["warnings"].copy()
-        pos = self._sensor(sd, "base_pos")
-        self._theta = unwrap_towards(yaw_of_quat(self._sensor(sd, "base_quat")), self._theta)
-        self.q_true = np.column_stack([pos[:, 0], pos[:, 1], self._theta])
-        vel = self._sensor(sd, "base_linvel")
-        self.yaw_rate = self._sensor(sd, "base_gyro")[:, 2].copy()
-        self.q_dot = np.column_stack([vel[:, 0], vel[:, 1], self.yaw_rate])
+        qpos, qvel, a, d = s["qpos"], s["qvel"], self._qadr, self._dadr
+        self._theta = unwrap_towards(yaw_of_quat(qpos[:, a + 3 : a + 7]), self._theta)
+        self.q_true = np.column_stack([qpos[:, a], qpos[:, a + 1], self._theta])
+        self.yaw_rate = qvel[:, d + 5].copy()  # free joint: body-frame angular velocity
+        vel = qvel[:, d : d + 2]  # world-frame linear velocity of the base origin
         c, sn = np.cos(self._theta), np.sin(self._theta)
         self.v_body = np.column_stack([c * vel[:, 0] + sn * vel[:, 1],
                                        -sn * vel[:, 0] + c * vel[:, 1]])
-        self.wheel_speed = s["qvel"][:, self.wdof]
+        self.wheel_speed = qvel[:, self.wdof]
         self.torque = s["actuator_force"][:, self.act]
-        meas = self.q_true.copy()
-        for i in self._noisy:
-            sc = self.cfgs[i].sensors
-            if sc.noise_pos > 0:
-                meas[i, :2] += self.rngs[i].normal(0.0, sc.noise_pos, 2)
-            if sc.noise_yaw > 0:
-                meas[i, 2] += self.rngs[i].normal(0.0, sc.noise_yaw)
-        self._queue.append(meas)
 
-    def measure(self) -> Array:
-        return self._queue[0].copy()
+    def truth(self) -> dict[str, Array]:
+        return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate,
+                "wheel_angle": self.state["qpos"][:, self._wq]}
 
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
@@ -312,16 +337,21 @@ class PhysicsPlant:
             if fc.mu_step_time >= 0 and self.state["time"][i] < fc.mu_step_time:
                 pending.append(i)  # its step is still to come
         self._mu_pending = pending
+        q0, u = self.q_true, self.u_app  # the input that acts over this period
         errors = self.stepper.step(ids, self.substeps)
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()
+        act = clamp_speed_integrators(self.stepper.act(self.act_cols)[ids],
+                                      self.state["qpos"][ids][:, self._wq], self.wheel_cmd[ids],
+                                      self.kp[ids], self.ki[ids], self.torque_limit[ids, None])
+        self.stepper.set_act(ids, self.act_cols, act)
+        self._d_true = period_disturbance(q0, self.q_true, u, h)
 
     # ------------------------------------------------------------------ records
     def d_true(self, t: float) -> Array:
-        th = self.q_true[:, 2]
-        v, w = self.u_app[:, 0], self.u_app[:, 1]
-        return self.q_dot - np.column_stack([v * np.cos(th), v * np.sin(th), w])
+        """``d_true`` of the period that has just ended (module docstring); zero at ``t = 0``."""
+        return self._d_true
 
     def extras(self) -> dict[str, Array]:
         r = self.info.wheel_radius
@@ -336,7 +366,8 @@ class PhysicsPlant:
         out = {
             "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd, "slip_long": slip,
             "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio, "torque": self.torque,
-            "saturated": sat.astype(float), "q_true": self.q_true, "qpos": self.state["qpos"],
+            "saturated": sat.astype(float), "qpos": self.state["qpos"],
+            "hitch_force": hitch_force(self.state["sensordata"], self.info),
         }
         if self.info.n_trolleys:
             out["trolley_xy"] = self.state["xpos"][:, np.asarray(self.info.trolley_body_ids), :2]

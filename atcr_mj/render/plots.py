@@ -144,7 +144,8 @@ def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
     """Write the figures of one run into ``out`` and return their paths.
 
     Always ``trajectory.png``, ``errors_funnel.png``, ``disturbance.png`` and ``inputs.png``;
-    ``slip.png`` only when the trace has slip extras (physics runs).
+    ``slip.png`` only when the trace has slip extras (physics runs), ``sensing.png`` when
+    the controller saw an estimate (realistic sensing), ``hitch.png`` when a chain was towed.
     """
     out = Path(out)
     paths = [
@@ -155,7 +156,45 @@ def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
     ]
     if any(k in trace.data for k in ("slip_long", "lateral_vel", "yaw_rate_ratio")):
         paths.append(_slip(trace, cfg, out / "slip.png"))
+    std = _get(trace, "q_est_std")
+    if std is not None and np.nanmax(std) > 0:
+        paths.append(_sensing(trace, cfg, out / "sensing.png"))
+    hf = _get(trace, "hitch_force")
+    if hf is not None and np.nanmax(np.abs(hf)) > 0:
+        paths.append(_hitch(trace, cfg, out / "hitch.png"))
     return paths
+
+
+def _sensing(trace: Trace, cfg: Any, path: Path) -> Path:
+    """Localisation error ``q̂ − q`` per axis against the estimator's own ±2σ."""
+    t, dq, std = trace.t, _get(trace, "q_est") - _get(trace, "q"), _get(trace, "q_est_std")
+    fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
+    for i, (ax, name) in enumerate(zip(axs, ("x (m)", "y (m)", r"$\theta$ (rad)"),
+                                       strict=True)):
+        ax.fill_between(t, -2 * std[:, i], 2 * std[:, i], color="tab:blue", alpha=0.2,
+                        lw=0, label=r"EKF $\pm 2\sigma$")
+        ax.plot(t, dq[:, i], color="k", lw=0.8, label="estimate − truth")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        _mark_fault(ax, trace)
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Localisation error") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _hitch(trace: Trace, cfg: Any, path: Path) -> Path:
+    t, f = trace.t, _get(trace, "hitch_force")
+    fig, ax = plt.subplots(1, 1, figsize=(FIGSIZE[0], FIGSIZE[1] / 2))
+    ax.plot(t, f, color="tab:brown", lw=0.9)
+    ax.set(xlabel="t (s)", ylabel="hitch force (N)")
+    ax.grid(alpha=0.3)
+    _mark_fault(ax, trace)
+    fig.suptitle(_title(cfg, "Force of the chain on the hitch") + _fault_note(trace),
+                 fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
 
 
 def _trajectory(trace: Trace, cfg: Any, path: Path) -> Path:

@@ -18,6 +18,10 @@ PHYSICS_KEYS = (
     "slip.lateral_mean",
     "slip.yaw_rate_ratio",
     "saturation_fraction",
+    "hitch_force.peak",
+    "hitch_force.mean",
+    "localization.rmse_xy",
+    "localization.rmse_theta",
     "realtime_factor",
 )
 
