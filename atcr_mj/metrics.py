@@ -17,6 +17,8 @@ All tracking errors are those of the *true* pose ``q`` (the controller sees the 
   (share of ticks where the mapper limited the command or a wheel torque was at its limit).
 * ``localization.{rmse_xy,rmse_theta,max_xy}`` — the estimate against the truth:
   ``sqrt(mean(|p̂ − p|²))`` (m) and the RMS of ``wrap(θ̂ − θ)`` (rad); zero with perfect sensing.
+  With realistic sensing also ``nees_mean`` (the EKF's pose NEES, once a second) and
+  ``nees_band95``, the band a consistent filter's mean falls in with 95 % probability.
 * ``hitch_force.{peak,mean}`` — the force of the chain on the robot's hitch (N), physics runs.
 * ``status`` — ``diverged`` (the engine reported a fault), else ``funnel_violated``, else
   ``ok``.
@@ -35,6 +37,27 @@ AXES = ("x", "y", "theta")
 def _stats(a: np.ndarray) -> dict:
     a = np.abs(a)
     return {"rms": float(np.sqrt(np.mean(a**2))), "max": float(a.max()), "mean": float(a.mean())}
+
+
+def _nees(trace: Trace, dq: np.ndarray) -> dict:
+    """Mean pose NEES ``(q̂ − q)ᵀ P⁻¹ (q̂ − q)`` once a second (samples ~independent) from
+    t = 1 s, and the two-sided 95 % band of a consistent filter, ``χ²(3M)/M``; empty with
+    perfect sensing (no covariance)."""
+    cov = trace.data.get("q_est_cov")
+    if cov is None or len(trace.t) < 3 or not np.any(cov[:, 0] > 0):
+        return {}
+    from scipy.stats import chi2
+
+    h = float(trace.t[1] - trace.t[0])
+    sel = np.arange(int(round(1.0 / h)), len(trace.t), max(1, int(round(1.0 / h))))
+    if not len(sel):
+        return {}
+    e = dq[sel].copy()
+    e[:, 2] = wrap_angle(e[:, 2])
+    nees = np.einsum("ki,kij,kj->k", e, np.linalg.inv(cov[sel, 0]), e)
+    m = len(nees)
+    return {"nees_mean": float(nees.mean()), "nees_samples": m,
+            "nees_band95": [float(chi2.ppf(0.025, 3 * m) / m), float(chi2.ppf(0.975, 3 * m) / m)]}
 
 
 def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
@@ -81,6 +104,7 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
             "rmse_xy": float(np.sqrt(np.mean(dxy**2))),
             "rmse_theta": float(np.sqrt(np.mean(wrap_angle(dq[:, 2]) ** 2))),
             "max_xy": float(dxy.max()),
+            **_nees(trace, dq),
         }
     if "hitch_force" in trace.data:
         f = trace["hitch_force"][:, 0]

@@ -127,7 +127,9 @@ def test_encoder_counts_floor_and_odometry_quantisation():
 
 # ---------------------------------------------------------------------- 3. delayed fixes
 def test_repropagation_beats_naive_delayed_fix_under_wheel_slip():
-    base = SensingConfig()
+    # a filter whose process noise covers the 5 % slip injected here (q_v 0.02 per the
+    # 8.5 mm/m over-read between fixes), so the comparison is about the delayed fix alone
+    base = SensingConfig(q_v=0.02, q_lat=0.012)
     q, rate, wa = synth_truth(base, 4, 20.0, lambda t: 0.6, lambda t: 0.2, slip=0.05)
     seeds = [11, 12, 13, 14]
     e_rep = pose_error(run(base, seeds, q, rate, wa)[0], q)

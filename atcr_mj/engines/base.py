@@ -117,8 +117,7 @@ def closed_loop(
             k, t=t, q=truth["q"], q_est=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
             v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=true_error(truth["q"], ref,
                                                                            out.phi),
-            e_est=out.e, q_est_std=np.sqrt(np.diagonal(sensing.covariance, axis1=1, axis2=2)),
-            u=out.u,
+            e_est=out.e, q_est_cov=sensing.covariance, u=out.u,
             u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
             rho=rho[k], bound=bound[k], extras=plant.extras(),
         )

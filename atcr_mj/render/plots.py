@@ -156,8 +156,8 @@ def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
     ]
     if any(k in trace.data for k in ("slip_long", "lateral_vel", "yaw_rate_ratio")):
         paths.append(_slip(trace, cfg, out / "slip.png"))
-    std = _get(trace, "q_est_std")
-    if std is not None and np.nanmax(std) > 0:
+    cov = _get(trace, "q_est_cov")
+    if cov is not None and np.nanmax(cov) > 0:
         paths.append(_sensing(trace, cfg, out / "sensing.png"))
     hf = _get(trace, "hitch_force")
     if hf is not None and np.nanmax(np.abs(hf)) > 0:
@@ -167,7 +167,8 @@ def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
 
 def _sensing(trace: Trace, cfg: Any, path: Path) -> Path:
     """Localisation error ``q̂ − q`` per axis against the estimator's own ±2σ."""
-    t, dq, std = trace.t, _get(trace, "q_est") - _get(trace, "q"), _get(trace, "q_est_std")
+    t, dq = trace.t, _get(trace, "q_est") - _get(trace, "q")
+    std = np.sqrt(np.maximum(np.diagonal(_get(trace, "q_est_cov"), axis1=1, axis2=2), 0.0))
     fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
     for i, (ax, name) in enumerate(zip(axs, ("x (m)", "y (m)", r"$\theta$ (rad)"),
                                        strict=True)):

@@ -99,22 +99,23 @@ class SensingConfig:
     )
     # ---------------------------------------------------------------- EKF tuning
     q_v: float = field(
-        default=0.02,
+        default=0.01,
         metadata={
-            "help": "EKF tuning (assumption): odometric speed error as a fraction of speed "
-            "[1/sqrt(Hz)]: the along-track velocity noise density is q_v*|v|. Wheel slip makes "
-            "encoders over-read; a 5 % over-read accumulates 0.05*0.17 s = 8.5 mm per m/s "
-            "between fixes, q_v*sqrt(0.17 s) = 8.2 mm per m/s at 1 sigma"
+            "help": "EKF tuning (source: NEES measured on tune_physics): odometric speed error "
+            "as a fraction of speed [1/sqrt(Hz)]: "
+            "the along-track velocity noise density is q_v*|v| (wheel slip makes encoders "
+            "over-read). Chosen with q_lat on the held-out tune_physics so that the pose NEES "
+            "of the physics runs is consistent (3.08, 95 % band [2.48, 3.58]; 0.02 gave 1.87)"
         },
     )
     q_lat: float = field(
-        default=0.012,
+        default=0.006,
         metadata={
-            "help": "EKF tuning (assumption): velocity noise density [m/s/sqrt(Hz)] not "
-            "proportional to speed, on both body axes: mainly the side-slip of a turning "
-            "skid-steer (~3 cm/s in the physics audit: 0.03 m/s*0.17 s = 5.1 mm, "
-            "0.012*sqrt(0.17 s) = 4.9 mm), also encoder quantisation; keeps the covariance "
-            "positive definite at rest"
+            "help": "EKF tuning (source: NEES measured on tune_physics): velocity noise "
+            "density [m/s/sqrt(Hz)] not proportional to "
+            "speed, on both body axes: mainly the side-slip of a turning skid-steer, also "
+            "encoder quantisation; keeps the covariance positive definite at rest. Chosen "
+            "with q_v on the held-out tune_physics (pose NEES consistent)"
         },
     )
     q_omega: float = field(
