@@ -22,15 +22,23 @@ independent of μ and N (μ scales all four forces alike). For ``v ≠ 0``
 :func:`coulomb_chi` solves the same force and moment balance numerically (front-rear
 symmetry keeps the ICR on the axle line, so ``v_y = 0``); it stays near 1.62.
 
-Why the measured χ still depends on μ. The contacts do not slide in the Coulomb sense: with
-lateral slip velocities of a few cm/s they sit in the regularised regime of MuJoCo's soft
-friction, where the friction force grows with the slip velocity up to ``μN`` (creep). The
-lower μ, the sooner every wheel reaches the Coulomb limit and the closer χ is to 1.62; at
-high μ the wheels' longitudinal slip is resisted by "sticky" creep forces whose moment
-opposes the turn, so χ rises. The wheel inertia (armature) and the speed loop shape how the
-wheels slip longitudinally and so the creep pattern (physics audit item 5). Trolleys add
-drag on the hitch behind the robot: the yaw moment of the rope pull and the unequal wheel
-loads change χ further.
+Why the measured χ still depends on μ (measured by ``tools/contact_study.py``, spin test
+v 0.3 m/s, ω 1 rad/s; yaw-rate ratio at μ 0.2 / 0.5 / 0.8, Coulomb 0.616):
+
+* as built: 0.543 / 0.338 / 0.295, with the wheel speeds oscillating about their command
+  (std 0.37 rad/s at μ 0.8, 0.05 at μ 0.2): at high μ the wheels stick and slip
+  longitudinally instead of sliding steadily, and the sticking phases resist the turn;
+* it is not MuJoCo's friction creep alone: impratio 100, 10 noslip iterations or harder
+  contacts (solimp 0.99) leave it at 0.28–0.30 at μ 0.8;
+* it is not only the time step: 2 → 0.25 ms moves μ 0.8 from 0.295 to 0.387, with the same
+  wheel oscillation (0.36 rad/s);
+* it is the wheel's rotor inertia and the speed loop: armature 0.5 kg·m² (5× more than the
+  derived N²J) removes the oscillation (std 0.05) and gives 0.629 / 0.610 / 0.558, close to
+  Coulomb; a stiffer integral gain (Ki 2000) lifts μ 0.8 to 0.405.
+
+So χ(μ) here is a property of this drive on MuJoCo's soft contact, not a tyre measurement;
+the calibration absorbs it, and its sensitivity belongs in the uncertainty box of the
+verdict. Trolleys add drag on the hitch behind the robot, which changes χ further.
 """
 
 from __future__ import annotations
@@ -179,10 +187,10 @@ def summary(cal: dict) -> str:
     for n, fit in cal["by_trolleys"].items():
         lines.append(f"{n} trolleys: measured chi " + ", ".join(
             f"mu {mu}: {c:.3f}" for mu, c in fit["chi_by_mu"].items()))
-    lines.append("chi rises with mu above the Coulomb value: the tyre contacts creep in MuJoCo's "
-                 "regularised friction (slip of cm/s, force grows with slip) instead of sliding "
-                 "at mu*N; the creep forces opposing the turn grow with mu (see the "
-                 "calibrate module docstring).")
+    lines.append("chi rises with mu above the Coulomb value: at high mu the low-inertia wheels "
+                 "stick and slip about their speed command instead of sliding steadily, and the "
+                 "sticking resists the turn (a 5x rotor inertia removes it and gives chi near "
+                 "Coulomb; see the calibrate module docstring and tools/contact_study.py).")
     return "\n".join(lines)
 
 

@@ -1,9 +1,11 @@
-"""Issue-3 acceptance matrix: tow_circle and airport_route over floor μ × trolleys.
+"""The physics acceptance matrix: tow_circle and airport_route over floor μ × trolleys.
 
-    python tools/physics_matrix.py [scenario ...] > matrix.txt
+    python tools/physics_matrix.py [scenario ...] > matrix.md
 
-For each case it runs PPC+ASMDOB, PPC+ESO and PID (calibrated mapper) and prints one line
-per run: funnel held, steady-state max |e_xy|, RMS of |e_xy|, observer RMSE per channel.
+For each case it runs PPC+ASMDOB, PPC+ESO and PID (realistic sensing, calibrated mapper at
+its configured μ) and prints one markdown row per case: funnel held, steady-state max |e_xy|,
+RMS of |e_xy| (true pose), PID/PPC RMS ratio, observer RMSE per channel of the ASMDOB and the
+ESO, the localisation RMSE and the peak hitch force.
 """
 
 from __future__ import annotations
@@ -13,29 +15,47 @@ import sys
 import numpy as np
 
 from atcr_mj import scenarios
-from atcr_mj.run import run
+from atcr_mj.run import evaluate, simulate_many
 
 METHODS = (("ppc", "asmdob"), ("ppc", "eso"), ("pid", "none"))
+HEADER = ("| scenario | μ | trolleys | PPC+ASMDOB held | PPC ss max | PPC RMS | PID held | PID ss "
+          "max | PID RMS | PID/PPC RMS | obs. RMSE x/y/θ ASMDOB | ESO | loc. RMSE xy | hitch peak "
+          "(N) |\n|" + "---|" * 14)
+
+
+def _rms(m: dict) -> float:
+    return float(np.hypot(m["error"]["x"]["rms"], m["error"]["y"]["rms"]))
+
+
+def _est(m: dict) -> str:
+    e = m["estimation"]["rmse"]
+    return f"{e['x']:.3f}/{e['y']:.3f}/{e['theta']:.3f}"
+
+
+def case(name: str, mu: float, n: int) -> str:
+    cfgs = []
+    for ctrl, obs in METHODS:
+        cfg = scenarios.get(name)
+        cfg.floor.mu, cfg.trolleys = mu, n
+        cfg.controller, cfg.observer = ctrl, obs
+        cfgs.append(cfg)
+    ms = [evaluate(c, tr, w) for c, (tr, w) in zip(cfgs, simulate_many(cfgs), strict=True)]
+    ppc, eso, pid = ms
+    yes = {True: "yes", False: "**no**"}
+    return (f"| {name} | {mu} | {n} | {yes[ppc['funnel']['held']]} | "
+            f"{ppc['steady_state']['max_abs_xy']:.4f} | {_rms(ppc):.4f} | "
+            f"{yes[pid['funnel']['held']]} | {pid['steady_state']['max_abs_xy']:.4f} | "
+            f"{_rms(pid):.4f} | {_rms(pid) / _rms(ppc):.2f} | {_est(ppc)} | {_est(eso)} | "
+            f"{ppc['localization']['rmse_xy']:.4f} | "
+            f"{ppc.get('hitch_force', {}).get('peak', 0.0):.0f} |")
 
 
 def main(names: list[str]) -> None:
+    print(HEADER, flush=True)
     for name in names or ["tow_circle", "airport_route"]:
         for mu in (0.3, 0.5, 0.8):
             for n in (0, 3):
-                for ctrl, obs in METHODS:
-                    cfg = scenarios.get(name)
-                    cfg.floor.mu, cfg.trolleys = mu, n
-                    cfg.controller, cfg.observer = ctrl, obs
-                    m = run(cfg).metrics
-                    e = m["error"]
-                    rms = float(np.hypot(e["x"]["rms"], e["y"]["rms"]))
-                    est = m["estimation"]["rmse"]
-                    print(f"{name:14s} mu={mu:.1f} trolleys={n} {ctrl}+{obs:6s} "
-                          f"status={m['status']:15s} held={m['funnel']['held']!s:5s} "
-                          f"first_violation={m['funnel']['first_violation_s']} "
-                          f"ss={m['steady_state']['max_abs_xy']:.4f} rms_xy={rms:.4f} "
-                          f"est=({est['x']:.3f},{est['y']:.3f},{est['theta']:.3f}) "
-                          f"yaw_ratio={m.get('slip', {}).get('yaw_rate_ratio')}", flush=True)
+                print(case(name, mu, n), flush=True)
 
 
 if __name__ == "__main__":
