@@ -76,6 +76,24 @@ def test_slip_is_recorded_and_visible_in_turns(turn_run):
     assert m["realtime_factor"] > 0
 
 
+def test_controller_sees_the_estimate_and_metrics_grade_the_truth(turn_run):
+    """Realistic sensing: q_est differs from q by the localisation error (cm, not m), e is the
+    true pose's error, e_est the controller's, and the metrics read the true one."""
+    from atcr_mj.control.kinematics import wrap_angle
+
+    tr, m = turn_run.trace, turn_run.metrics
+    q, q_est = tr["q"][:, 0], tr["q_est"][:, 0]
+    e = np.column_stack([q[:, :2] - tr["p_ref"][:, 0], wrap_angle(q[:, 2] - tr["phi"][:, 0])])
+    np.testing.assert_allclose(tr["e"][:, 0], e, atol=1e-12)
+    assert not np.allclose(tr["e_est"][:, 0], tr["e"][:, 0])
+    assert m["error"]["x"]["max"] == pytest.approx(np.abs(e[:, 0]).max())
+    loc = m["localization"]
+    assert 0.002 < loc["rmse_xy"] < 0.03  # fixes of sigma 1.5 cm fused with odometry
+    assert loc["rmse_xy"] == pytest.approx(np.sqrt(np.mean(np.sum((q_est - q)[:, :2] ** 2, 1))))
+    assert np.all(np.linalg.eigvalsh(tr["q_est_cov"][1:, 0]) > 0)  # a covariance, every tick
+    assert m["hitch_force"]["peak"] > m["hitch_force"]["mean"] > 0  # three trolleys in tow
+
+
 def test_straight_driving_has_a_small_lumped_disturbance():
     """A property of the plant: perfect sensing, so that the command is smooth (with the
     estimate's 10 Hz fix corrections in the loop, d_true also holds the wheel drives' lag
