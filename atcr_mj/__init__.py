@@ -1,6 +1,19 @@
 """atcr-mj: a MuJoCo validation harness for disturbance-rejection trajectory tracking of
 autonomous trolley collection robots (ATCR).
 
+>>> import atcr_mj
+>>> cfg = atcr_mj.scenarios.get("tow_circle")
+>>> cfg.floor.mu = 0.3
+>>> res = atcr_mj.run.run(cfg, out_dir=None)                # doctest: +SKIP
+>>> res.metrics["funnel"]["held"]                            # doctest: +SKIP
+>>> traces = atcr_mj.simulate_many([cfg, atcr_mj.scenarios.get("tow_circle")])  # doctest: +SKIP
+>>> rows = atcr_mj.sweep.sweep("tow_circle", {"floor.mu": [0.3, 0.8]},
+...                            [("ppc", "asmdob"), ("pid", "none")])   # doctest: +SKIP
+
+The entry points — the modules ``run`` (``run.run``: one run with its files),
+``scenarios`` and ``sweep``, and the functions ``simulate`` and ``simulate_many`` — are
+imported on first use, so ``import atcr_mj`` stays light (no MuJoCo for a kinematic run).
+
 Data flow: ``models/`` (MJCF) → :mod:`atcr_mj.world` (MjSpec scenes) → :mod:`atcr_mj.control`
 (pure numpy, batched) → :mod:`atcr_mj.engines` (kinematic, mujoco, batch) → :class:`Trace` →
 :mod:`atcr_mj.metrics`, :mod:`atcr_mj.render` → :mod:`atcr_mj.cli`.
@@ -17,6 +30,8 @@ import os
 
 __version__ = "0.1.0"
 
+__all__ = ["run", "scenarios", "simulate", "simulate_many", "sweep"]
+
 
 def _select_gl() -> None:
     if "MUJOCO_GL" in os.environ:
@@ -30,3 +45,14 @@ def _select_gl() -> None:
 
 
 _select_gl()
+
+
+def __getattr__(name: str):
+    """The public entry points, imported on first use (PEP 562)."""
+    import importlib
+
+    if name in ("run", "scenarios", "sweep"):
+        return importlib.import_module(f".{name}", __name__)
+    if name in ("simulate", "simulate_many"):
+        return getattr(importlib.import_module(".run", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -4,10 +4,12 @@ The robot is driven open loop over a grid of commands ``(v, ω)`` and floor fric
 with the *ideal* track (``χ = 1``: ``V_{l,r} = v ∓ ω b/2``). After the start-up transient the
 achieved forward speed and yaw rate are averaged. Under the ICR model of
 :mod:`atcr_mj.control.mapper` the achieved yaw rate is ``ω_a = (V_r − V_l)/(χ b)``, so each
-run gives ``χ = ω / ω_a``. A quadratic in ``μ`` is fitted to all runs and written to
-``models/calibration.json`` (``chi_poly``, ``mu_range``: the robot alone, read by the mapper);
-the same fit with 0, 3 and 6 trolleys in tow goes to ``by_trolleys`` (fewer commands).
-A plot of the measurement and the fit goes to ``renders/calibration/``.
+run gives ``χ = ω / ω_a``. A quadratic in ``μ`` is fitted to all runs (``chi_poly``,
+``mu_range``: the robot alone); the same fit with 0, 3 and 6 trolleys in tow goes to
+``by_trolleys`` (fewer commands). The result (``calibration.json``) and a plot of the
+measurement and the fit (``calibration.png``) go to the output folder (default
+``renders/calibration/``); only ``install=True`` (``atcr-mj calibrate --install``) replaces the
+shipped ``models/calibration.json`` that the mapper reads.
 
 Rigid Coulomb prediction. Four wheels at ``(±a, ±c)`` (``a = L/2``, ``c = B/2``; wheelbase
 ``L``, track ``B``) carry equal normal loads ``N`` and Coulomb friction ``μN`` against the
@@ -50,8 +52,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .control.mapper import CALIBRATION_FILE, WheelMapper
-from .trace import atomic_write
+from .control.mapper import WheelMapper
+from .errors import ConfigError
+from .trace import atomic_write, check_out_dir
+from .world.assets import installed_calibration_file
 from .world.floor import FloorConfig
 from .world.robot import RobotConfig
 from .world.scene import build_scene
@@ -139,10 +143,24 @@ def _measure(mus, commands, n_trolleys: int) -> list[dict]:
     return rows
 
 
-def calibrate(out_dir: Path = Path("renders/calibration"), path: Path = CALIBRATION_FILE,
+def calibrate(out_dir: Path = Path("renders/calibration"), install: bool = False,
               mus=MUS, commands=COMMANDS, trolley_counts=TROLLEY_COUNTS,
               trolley_mus=TROLLEY_MUS, trolley_commands=TROLLEY_COMMANDS,
               verbose: bool = True) -> dict:
+    """Measure ``χ(μ)``; write ``calibration.json`` and ``calibration.png`` to ``out_dir``.
+
+    ``install`` also replaces the shipped calibration (the mapper's default). ``out_dir``
+    (and with ``install`` the shipped file) is checked before the measurement: raises
+    ``ConfigError("--out" / "--install", ...)`` when it cannot be written.
+    """
+    out_dir = Path(out_dir)
+    check_out_dir(out_dir)
+    if install:
+        try:
+            installed = installed_calibration_file()
+        except OSError as exc:
+            raise ConfigError("--install", f"cannot replace the shipped calibration: {exc}"
+                              ) from exc
     t0 = time.perf_counter()
     info = build_scene().info
     chi_c = coulomb_track_factor(info.wheelbase, info.track)
@@ -167,7 +185,9 @@ def calibrate(out_dir: Path = Path("renders/calibration"), path: Path = CALIBRAT
         "wall_time_s": time.perf_counter() - t0,
     }
     text = json.dumps(cal, indent=2)
-    atomic_write(path, lambda f: f.write(text.encode()))
+    atomic_write(out_dir / "calibration.json", lambda f: f.write(text.encode()))
+    if install:
+        atomic_write(installed, lambda f: f.write(text.encode()))
     _plot(cal, out_dir)
     if verbose:
         print(summary(cal))

@@ -49,7 +49,12 @@ def build_parser() -> argparse.ArgumentParser:
     _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
     _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
     cal = sub.add_parser("calibrate", help="fit the skid-steer effective-track factor chi(mu)")
-    cal.add_argument("--out", type=Path, default=RENDERS / "calibration", help="plot folder")
+    cal.add_argument("--out", type=Path, default=RENDERS / "calibration",
+                     help="output folder of calibration.json and its plot "
+                     "(default renders/calibration)")
+    cal.add_argument("--install", action="store_true",
+                     help="also replace the shipped calibration (models/calibration.json) "
+                     "that the mapper reads")
     from . import bench, sweep
 
     sweep.add_arguments(sub.add_parser("sweep", help="parameter sweep on batched physics"))
@@ -91,13 +96,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "calibrate":
             from .calibrate import calibrate
 
-            cal = calibrate(args.out)
+            cal = calibrate(args.out, install=args.install)
             for mu in sorted({r["mu"] for r in cal["rows"]}):
                 chis = [r["chi"] for r in cal["rows"] if r["mu"] == mu]
                 print(f"mu={mu:.2f} chi={sum(chis) / len(chis):.3f} (ideal-track yaw ratio "
                       f"{1 / (sum(chis) / len(chis)):.3f})")
             print(f"fit chi(mu) = polyval({[round(c, 4) for c in cal['chi_poly']]}, mu), "
-                  f"rms {cal['fit_rms']:.3f} -> models/calibration.json, {args.out}")
+                  f"rms {cal['fit_rms']:.3f} -> {args.out / 'calibration.json'}"
+                  + (", installed as models/calibration.json" if args.install else ""))
             return EXIT_OK
         if args.cmd in ("sweep", "bench"):
             from . import bench, sweep

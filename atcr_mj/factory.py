@@ -5,14 +5,15 @@ from __future__ import annotations
 from .config import ScenarioConfig
 from .control.asmdob import ASMDOB
 from .control.baselines import PID, SMC
+from .control.controller import Controller
 from .control.eso import ESO
 from .control.funnel import Funnel
 from .control.observer import NoObserver, Observer
 from .control.ppc import PPC
-from .control.reference import Circle, Lemniscate, Ramped, WaypointPath
+from .control.reference import Circle, Lemniscate, Ramped, Reference, WaypointPath
 
 
-def make_reference(cfg: ScenarioConfig):
+def make_reference(cfg: ScenarioConfig) -> Reference:
     r = cfg.reference
     if r.kind == "waypoints":  # starts and ends at rest by its own speed profile
         return WaypointPath(r.waypoints, r.speed, r.accel, r.lat_accel)
@@ -35,7 +36,7 @@ def make_observer(cfg: ScenarioConfig) -> Observer:
     return NoObserver()
 
 
-def make_controller(cfg: ScenarioConfig, funnel: Funnel):
+def make_controller(cfg: ScenarioConfig, funnel: Funnel) -> Controller:
     if cfg.controller == "ppc":
         return PPC(cfg.ppc, funnel, cfg.h)
     if cfg.controller == "smc":

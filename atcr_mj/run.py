@@ -25,6 +25,7 @@ from .engines.base import closed_loop
 from .engines.kinematic import KinematicPlant
 from .errors import ConfigError
 from .factory import make_controller, make_funnel, make_observer, make_reference
+from .jsonsafe import plain
 from .sensing import Sensing
 from .trace import Trace, atomic_write
 
@@ -40,8 +41,8 @@ class RunResult:
 def initial_state(cfg: ScenarioConfig, controller, reference) -> np.ndarray:
     """``q(0)``; with ``initial.theta = nan`` the heading is the controller's first ``φ(0)``.
 
-    The paper does not give ``θ(0)`` (paper notes, item 6). Starting aligned with the
-    first planar command makes ``e_3(0) = 0``, which the heading funnel needs.
+    The paper does not give ``θ(0)``. Starting aligned with the first planar command makes
+    ``e_3(0) = 0``, which the heading funnel needs.
     """
     q0 = np.array([[cfg.initial.x, cfg.initial.y, 0.0]])
     if math.isnan(cfg.initial.theta):
@@ -58,9 +59,11 @@ def make_plant(cfg: ScenarioConfig):
     if cfg.engine == "kinematic":
         dist = Disturbance(cfg.disturbance, n=1, seed=cfg.seed, duration=cfg.duration)
         return KinematicPlant(dist, cfg.plant_dt, cfg.limits.v_max, cfg.limits.w_max)
-    from .engines.physics import PhysicsPlant  # MuJoCo only when asked for
+    from .engines.params import SimParams  # MuJoCo only when asked for
+    from .engines.physics import PhysicsPlant
 
-    return PhysicsPlant([cfg], stepper="batch" if cfg.engine == "batch" else "data")
+    return PhysicsPlant([SimParams.of(cfg)],
+                        stepper="batch" if cfg.engine == "batch" else "data")
 
 
 def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
@@ -145,6 +148,7 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
         validate(c)
         if c.engine == "kinematic":
             raise ConfigError("engine", "batched runs need a physics engine (mujoco, batch)")
+    from .engines.params import SimParams
     from .engines.physics import PhysicsPlant
 
     groups: dict[str, list[int]] = {}
@@ -154,7 +158,8 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
     for ids in groups.values():
         t0 = time.perf_counter()
         group = [cfgs[i] for i in ids]
-        plant = PhysicsPlant(group, stepper="batch", nthread=nthread)
+        plant = PhysicsPlant([SimParams.of(c) for c in group], stepper="batch",
+                             nthread=nthread)
         trace = loop_on(group, plant, progress)
         hashes = model_hashes(plant)
         wall = (time.perf_counter() - t0) / len(ids)
@@ -258,11 +263,5 @@ def render_outputs(trace: Trace, cfg: ScenarioConfig, metrics: dict, out: Path) 
 
 
 def write_json(path: Path, obj: dict) -> None:
-    text = json.dumps(obj, indent=2, allow_nan=False, default=_json_default)
+    text = json.dumps(plain(obj, nonfinite="null"), indent=2, allow_nan=False)
     atomic_write(path, lambda f: f.write(text.encode()))
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    raise TypeError(type(o))

@@ -13,8 +13,8 @@
     bit 2 (4) chassis / frames     contype=4 conaffinity=5   (floor + other bodies)
 -->
 <mujoco model="atcr">
-  <!-- Options from /work/shared/notes/mujoco-facts.md: dt <= 2 ms for skid-steer turning,
-       implicitfast integrates the velocity servos implicitly, elliptic cones cut yaw jitter. -->
+  <!-- Options (measured): dt <= 2 ms for skid-steer turning, implicitfast integrates the
+       velocity servos implicitly, elliptic cones cut yaw jitter. -->
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
@@ -25,8 +25,8 @@
          measured worse (robot.py docstring). -->
     <default class="wheel">
       <!-- Sphere collision wheels: 1 contact per wheel at the tyre centreline (well-defined
-           track width) and ~35% cheaper per step than cylinders (2 rim-edge contacts); see
-           mujoco-facts.md. The visual cylinder is in class "wheel_visual".
+           track width) and ~35% cheaper per step than cylinders (2 rim-edge contacts;
+           measured). The visual cylinder is in class "wheel_visual".
            condim 3: sliding friction only (condim 6 adds torsional friction that further
            resists skid turning). Priority 0: floor tiles (priority 1) govern the tyre-floor
            friction; friction here applies only against non-floor geoms. -->

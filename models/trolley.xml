@@ -17,9 +17,8 @@
   frictionloss = Crr * N_i * r_c, with N_i the static normal load of that caster (computed
   from the compiled trolley at rest, payload included) and r_c = 0.075 m; no viscous axle
   damping. Crr 0.02 (TrolleyConfig default): castor rolling resistance is 1-3 % of the load
-  on hard floors for rubber/polyurethane treads (castor makers' ISO 2175 / EN 12527 data,
-  as summarised in ../shared/notes/physics-audit.md item 2); the values written below are
-  placeholders that TrolleyConfig overrides.
+  on hard floors for rubber/polyurethane treads (castor makers' ISO 2175 / EN 12527 data);
+  the values written below are placeholders that TrolleyConfig overrides.
 
   Couplings (atcr_mj.world.trolleys): "drawbar" = an A-frame of two spring tendons from the
   previous tow point (robot hitch or tow_rear) to bar_l / bar_r, rigid with this trolley in

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from atcr_mj.bench import configs, naive_loop, run_bench
+from atcr_mj.bench import circle_trace, configs, naive_loop, run_bench
 from atcr_mj.cli import main
 
 RATIOS = ("closed_loop_over_bare", "naive_over_closed_loop", "thread_speedup",
@@ -50,3 +50,11 @@ def test_bench_configs_spread_friction_and_validate_settings():
     assert naive_loop(cfgs[:1])["loop"] > 0
     with pytest.raises(ValueError):
         run_bench(nsim=0)
+
+
+def test_bench_circle_trace_for_the_render_rate():
+    from atcr_mj.render import video
+
+    tr = circle_trace(duration=1.0, rate=10.0)
+    assert tr["q"].shape == (11, 1, 3) and tr["bound"].shape == (11, 1, 3)
+    assert not hasattr(video, "circle_trace") and not hasattr(video, "measure_render_fps")

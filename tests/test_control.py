@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 from atcr_mj.control.asmdob import ASMDOB, ASMDOBConfig
 from atcr_mj.control.controller import HeadingShaper
-from atcr_mj.control.discrete import expm, zoh
+from atcr_mj.control.discrete import zoh
 from atcr_mj.control.disturbance import Disturbance, DisturbanceConfig, paper_disturbance
 from atcr_mj.control.eso import ESO, ESOConfig
 from atcr_mj.control.funnel import Funnel, FunnelConfig

@@ -1,4 +1,4 @@
-"""Wheel drive (issue 9): derived armature, PI speed loop, torque limit, anti-windup."""
+"""Wheel drive: derived armature, PI speed loop, torque limit, anti-windup."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Prescribed performance in physics: |e_i(t)| < ε_i ρ_i(t) at every control tick.
 
-Short runs inside the envelope of the physics issue (μ ∈ {0.3, 0.5, 0.8}, 0 or 3 trolleys,
+Short runs inside the physics acceptance envelope (μ ∈ {0.3, 0.5, 0.8}, 0 or 3 trolleys,
 calibrated mapper): PPC+ASMDOB must keep every tracking error inside its funnel. The full
 40–50 s versions are in tools/physics_matrix.py.
 """

@@ -21,13 +21,14 @@ import numpy as np
 import pytest
 
 from atcr_mj import scenarios
+from atcr_mj.engines.params import SimParams
 from atcr_mj.engines.physics import PhysicsPlant, period_disturbance
 
 
 def _plant():
     cfg = scenarios.get("tow_circle")
     cfg.trolleys, cfg.floor.mu = 0, 0.0
-    plant = PhysicsPlant([cfg], stepper="data")
+    plant = PhysicsPlant([SimParams.of(cfg)], stepper="data")
     plant.reset(np.array([[0.0, 0.0, 0.0]]))
     m, d = plant.stepper.models[0], plant.stepper.datas[0]
     base = plant.info.base_body_id

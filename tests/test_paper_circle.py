@@ -1,4 +1,4 @@
-"""The paper's simulation section reproduced on the kinematic model (issue 2 acceptance)."""
+"""The paper's simulation section on the kinematic model: Table 1, the steady-state claim."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_ppc_asmdob_rms_at_or_below_the_papers_ppc_row(paper_circle_results):
 def test_ranking_of_the_four_methods(paper_circle_results):
     """PPC+ASMDOB has the lowest MEAN error on both axes and the lowest steady-state error.
 
-    The RMS ranking of the issue is *not* met: the tuned SMC converges faster in the first
+    The RMS ranking "PPC+ASMDOB lowest" is *not* met: the tuned SMC converges faster in the first
     second (RMS is dominated by the initial 1.24 m error), so it is asserted as measured.
     """
     m = {k: r.metrics for k, r in paper_circle_results.items()}

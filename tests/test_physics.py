@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 
 from atcr_mj import scenarios
 from atcr_mj.calibrate import drive
-from atcr_mj.control.mapper import WheelMapper, chi_of_mu, load_calibration
+from atcr_mj.control.mapper import WheelMapper, chi_of_mu
 from atcr_mj.run import run
+from atcr_mj.world.assets import load_calibration
 
 
 def _mapper(accel=40.0, speed=18.75, chi=2.0):
@@ -49,7 +50,7 @@ def test_skid_steer_turns_slower_than_the_ideal_track_commands():
 
 def test_calibrated_track_factor_restores_the_yaw_rate():
     cal = load_calibration()
-    assert cal is not None, "models/calibration.json missing: run atcr-mj calibrate"
+    assert cal is not None, "models/calibration.json missing: run atcr-mj calibrate --install"
     chi = float(chi_of_mu(0.5, cal))
     _, w_ideal = drive(0.5, 0.3, 0.8, chi=1.0, seconds=3.0)
     _, w_cal = drive(0.5, 0.3, 0.8, chi=chi, seconds=3.0)
@@ -143,11 +144,12 @@ def test_observer_sees_the_applied_input_so_it_does_not_wind_up(monkeypatch):
 
 
 def test_the_engine_applies_the_friction_step_at_its_time():
+    from atcr_mj.engines.params import SimParams
     from atcr_mj.engines.physics import PhysicsPlant
 
     cfg = scenarios.get("friction_step")
     cfg.floor.mu_step_time = 0.05
-    plant = PhysicsPlant([cfg])
+    plant = PhysicsPlant([SimParams.of(cfg)])
     plant.reset(np.array([[0.0, 0.0, 0.0]]))
     ids = list(plant.info.floor_geom_ids)
     model = plant.stepper.models[0]

@@ -1,4 +1,4 @@
-"""Reliability (issue 6): bad input, faults during a run, determinism, bounded observers."""
+"""Reliability: bad input, faults during a run, determinism, bounded observers."""
 
 from __future__ import annotations
 
@@ -81,8 +81,7 @@ BAD_INPUT = [
     ([*PAPER, "--set", "eso.omega_o=0"], "eso.omega_o", "must be > 0"),
     ([*PAPER, "--set", "pid.kp=-1"], "pid.kp", "must be >= 0"),
     ([*PAPER, "--set", "smc.K=-0.3"], "smc.K", "must be >= 0"),
-    ([*TOW, "--set", "sensing.fix_sigma_xy=-0.1"], "sensing.fix_sigma_xy",
-     "must be a finite number > 0"),
+    ([*TOW, "--set", "sensing.fix_sigma_xy=-0.1"], "sensing.fix_sigma_xy", "must be > 0 m"),
     ([*TOW, "--set", "sensing.mode=gps"], "sensing.mode", "allowed: realistic, perfect"),
     ([*PAPER, "--set", "sensing.mode=realistic"], "sensing.mode", "needs a physics engine"),
     # initial error outside the funnel (paper_circle: reference (1, 0) at t = 0, rho0 1.5)

@@ -252,9 +252,8 @@ def test_ticks_must_be_consecutive_and_repeats_are_idempotent():
     ],
 )
 def test_config_check_names_the_field(field, value, text):
-    cfg = dataclasses.replace(SensingConfig(), **{field: value})
-    with pytest.raises(ConfigError) as exc:
-        cfg.check()
+    with pytest.raises(ConfigError) as exc:  # checked at construction
+        dataclasses.replace(SensingConfig(), **{field: value})
     assert exc.value.field == f"sensing.{field}"
     assert text in str(exc.value)
 

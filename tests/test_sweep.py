@@ -85,7 +85,7 @@ def test_bad_sweep_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra
 
 
 def test_ray_missing_is_one_line_with_install_hint(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(sw, "_ray_available", lambda: False)
+    monkeypatch.setattr(sw.ray_backend, "available", lambda: False)
     out = tmp_path / "never"
     rc = main(["sweep", "tow_circle", "--backend", "ray", "--out", str(out)])
     err = capsys.readouterr().err.strip()
@@ -126,10 +126,29 @@ def test_rows_jsonl_dedupes_and_ignores_a_torn_line(tmp_path):
         f.write(b'{"id": "r2", "ind')
     rows = sw.read_rows(p)
     assert list(rows) == ["r0", "r1"] and rows["r0"]["status"] == "ok"
-    sw._repair_tail(p)
+    sw.repair_tail(p)
     assert p.read_bytes().endswith(b"\n")
     sw.append_rows(p, [_fake(2, 0.3, 0, "ok")])
     assert list(sw.read_rows(p)) == ["r0", "r1", "r2"]
+
+
+def test_the_driver_runs_any_backend_it_is_given(tmp_path):
+    spec, rows = sw.expand("tow_circle", {"floor.mu": [0.3, 0.8]}, [("ppc", "asmdob")],
+                           fixed=SHORT)
+    seen = []
+
+    def fake(chunks):
+        for ch in chunks:
+            seen.append([r.index for r in ch])
+            yield ch, [{"status": "ok", "wall_time_s": 0.0, "error": {
+                "x": {"rms": 0.03}, "y": {"rms": 0.04}}} for _ in ch]
+
+    out = tmp_path / "fake"
+    recs = sw.run(out, spec, rows, fake, chunk=1)
+    assert seen == [[0], [1]] and [r["status"] for r in recs] == ["ok", "ok"]
+    with open(out / "sweep.csv") as f:
+        assert float(next(csv.DictReader(f))["rms_xy"]) == pytest.approx(0.05)
+    assert sw.run(out, spec, rows, fake) == recs and seen == [[0], [1]]  # nothing to redo
 
 
 # ----------------------------------------------------------------------------- batched runs
@@ -152,7 +171,8 @@ def test_small_batch_sweep_writes_all_files(small_sweep):
     assert len(table) == 2 and [t["floor.mu"] for t in table] == ["0.3", "0.8"]
     for col in ("id", "trolleys", "controller", "observer", "seed", "status", "funnel_held",
                 "violations", "min_margin", "ss_max_abs_xy", "rms_x", "est_rmse_theta",
-                "yaw_rate_ratio", "saturation_fraction", "fault", "wall_time_s"):
+                "yaw_rate_ratio", "saturation_fraction", "loc_rmse_xy", "hitch_peak",
+                "est_settle_s", "rms_xy", "fault", "wall_time_s"):
         assert col in table[0]
     js = json.loads((out / "sweep.json").read_text())
     assert js["complete"] and js["n_rows"] == 2 and js["methods"] == [["ppc", "asmdob"]]
@@ -191,7 +211,7 @@ def test_batched_row_equals_a_single_mujoco_run(small_sweep):
 
 def test_resumed_sweep_skips_done_rows_and_refuses_another_spec(small_sweep, monkeypatch):
     out, rows = small_sweep
-    monkeypatch.setattr(sw, "run_chunk", lambda *a, **k: pytest.fail("recomputed a row"))
+    monkeypatch.setattr(sw.batch, "run_chunk", lambda *a, **k: pytest.fail("recomputed a row"))
     again = sw.sweep("tow_circle", {"floor.mu": [0.3, 0.8], "trolleys": [0]},
                      [("ppc", "asmdob")], fixed=SHORT, out=out)
     assert again == rows

@@ -10,7 +10,8 @@ import pytest
 
 from atcr_mj.config import ConfigError, ScenarioConfig, validate
 from atcr_mj.world import FloorConfig, TrolleyConfig, build_scene
-from atcr_mj.world.trolleys import GRAVITY, coupling_tension, hitch_force, static_caster_loads
+from atcr_mj.world.couplings import coupling_tension, hitch_force
+from atcr_mj.world.trolleys import GRAVITY, static_caster_loads
 
 LOADED = 46.0  # 2 x 23 kg suitcases (IATA checked-bag limit)
 

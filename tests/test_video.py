@@ -77,9 +77,28 @@ def test_text_overlay_changes_corner(video_mod) -> None:
     with video_mod.TraceRenderer(tr, None, no_text) as r:
         b = r.frame(0.5).astype(int)
     assert (np.abs(a - b)[:40, :160].sum(-1) > 30).sum() > 100
-    img = np.zeros((20, 60, 3), np.uint8)
-    video_mod.draw_text(img, ["t=1.5 µ?"], 1, 1, 1)  # unknown glyphs fall back to '?'
-    assert img.any()
+    lines, colors = r._text(30)
+    assert lines[1].startswith("v = 1.00 m/s") and "ω = 1.00 rad/s" in lines[1]
+    assert "e_x = " in lines[2] and lines[2].count(" m") == 2 and "e_θ" in lines[3]
+    assert lines[4].startswith("funnel usage") and lines[4].endswith("%")
+    assert len(colors) == len(lines)
+
+
+def test_draw_text_is_legible_and_clipped(video_mod) -> None:
+    from atcr_mj.render.text import signed, text_size
+
+    assert signed(-0.24, ".2f", plus=False) == "\u22120.24" and signed(0.008, ".3f") == "+0.008"
+    assert signed(-0.0001, ".3f") == "+0.000" and signed(float("nan"), ".2f") == "n/a"
+    assert text_size(240) >= 11 and text_size(480) > text_size(240)
+    img = np.zeros((H, W, 3), np.uint8)
+    video_mod.draw_text(img, ["t = 1.50 s", "ω = \u22120.24 rad/s µ"], 4, 4, text_size(H),
+                        background=False)
+    ink = img.max(-1) > 128
+    rows, cols = np.flatnonzero(ink.any(1)), np.flatnonzero(ink.any(0))
+    assert ink.sum() > 150 and rows.max() < 40 and cols.max() < 160  # two lines, top left
+    edge = np.full((20, 30, 3), 100, np.uint8)  # text running off the image is clipped
+    video_mod.draw_text(edge, ["a long line that does not fit"], 20, 10, 15)
+    assert edge[:7, :17].min() == 100 and (edge < 100).any()
 
 
 def test_mp4_round_trip(video_mod, tmp_path) -> None:
@@ -126,10 +145,24 @@ def test_frame_times_and_nearest_tick(video_mod) -> None:
         times = r.frame_times()
         assert len(times) == 20 and times[0] == 0.0
         assert r.tick(0.049) == 1 and r.tick(-1.0) == 0 and r.tick(99.0) == 59
-    with pytest.raises(ValueError):
-        video_mod.VideoConfig(width=321).validate()
-    with pytest.raises(ValueError):
-        video_mod.VideoConfig(camera="side").validate()
+
+
+@pytest.mark.parametrize("bad, field", [
+    ({"width": 321}, "video.width"), ({"height": 8}, "video.height"),
+    ({"width": 2 * 16384}, "video.width"), ({"camera": "side"}, "video.camera"),
+    ({"fps": 0.0}, "video.fps"), ({"fps": float("inf")}, "video.fps"),
+    ({"crf": 52.0}, "video.crf"), ({"crf": -1.0}, "video.crf"),
+    ({"t_start": 2.0, "t_end": 1.0}, "video.t_start"),
+])
+def test_video_config_check_names_the_field(video_mod, bad, field) -> None:
+    from atcr_mj.errors import ConfigError
+
+    video_mod.VideoConfig().check()
+    with pytest.raises(ConfigError) as exc:
+        video_mod.VideoConfig(**bad).check()
+    assert exc.value.field == field
+    with pytest.raises(ConfigError):  # the renderer checks before it allocates anything
+        video_mod.TraceRenderer(circle(K=4), None, video_mod.VideoConfig(**bad))
 
 
 def test_frame_generator_and_scene_choice(video_mod) -> None:
@@ -137,7 +170,7 @@ def test_frame_generator_and_scene_choice(video_mod) -> None:
 
     cfg = ScenarioConfig(engine="mujoco", trolleys=2)  # no qpos recorded -> robot only
     video = video_mod.VideoConfig(width=W, height=H)
-    frames = list(video_mod.render_frames(circle(K=6), cfg, video))
+    frames = list(video_mod.iter_frames(circle(K=6), cfg, video))
     assert len(frames) == 6 and all(f.shape == (H, W, 3) for f in frames)
     with video_mod.TraceRenderer(circle(K=6), cfg, video) as r:
         assert r.info.n_trolleys == 0

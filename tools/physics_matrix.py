@@ -2,29 +2,28 @@
 
     python tools/physics_matrix.py [scenario ...] > matrix.md
 
-For each case it runs PPC+ASMDOB, PPC+ESO and PID (realistic sensing, calibrated mapper at
-its configured μ) and prints one markdown row per case: funnel held, steady-state max |e_xy|,
+For each scenario it runs one sweep (:func:`atcr_mj.sweep.sweep`) over ``floor.mu`` ×
+``trolleys`` with PPC+ASMDOB, PPC+ESO and PID (realistic sensing, calibrated mapper at its
+configured μ) and prints one markdown row per case: funnel held, steady-state max |e_xy|,
 RMS of |e_xy| (true pose), PID/PPC RMS ratio, observer RMSE per channel of the ASMDOB and the
-ESO, the localisation RMSE and the peak hitch force.
+ESO, the localisation RMSE and the peak hitch force. The sweep's files (rows, CSV, heatmaps)
+go to a temporary folder: every call computes afresh.
 """
 
 from __future__ import annotations
 
 import sys
+import tempfile
+from pathlib import Path
 
-import numpy as np
+from atcr_mj import sweep as sw
 
-from atcr_mj import scenarios
-from atcr_mj.run import evaluate, simulate_many
-
-METHODS = (("ppc", "asmdob"), ("ppc", "eso"), ("pid", "none"))
+SCENARIOS = ("tow_circle", "airport_route")
+GRID = {"floor.mu": [0.3, 0.5, 0.8], "trolleys": [0, 3]}
+METHODS = [("ppc", "asmdob"), ("ppc", "eso"), ("pid", "none")]
 HEADER = ("| scenario | μ | trolleys | PPC+ASMDOB held | PPC ss max | PPC RMS | PID held | PID ss "
           "max | PID RMS | PID/PPC RMS | obs. RMSE x/y/θ ASMDOB | ESO | loc. RMSE xy | hitch peak "
           "(N) |\n|" + "---|" * 14)
-
-
-def _rms(m: dict) -> float:
-    return float(np.hypot(m["error"]["x"]["rms"], m["error"]["y"]["rms"]))
 
 
 def _est(m: dict) -> str:
@@ -32,30 +31,36 @@ def _est(m: dict) -> str:
     return f"{e['x']:.3f}/{e['y']:.3f}/{e['theta']:.3f}"
 
 
-def case(name: str, mu: float, n: int) -> str:
-    cfgs = []
-    for ctrl, obs in METHODS:
-        cfg = scenarios.get(name)
-        cfg.floor.mu, cfg.trolleys = mu, n
-        cfg.controller, cfg.observer = ctrl, obs
-        cfgs.append(cfg)
-    ms = [evaluate(c, tr, w) for c, (tr, w) in zip(cfgs, simulate_many(cfgs), strict=True)]
-    ppc, eso, pid = ms
+def table_row(name: str, mu: float, n: int, by_method: dict[str, dict]) -> str:
+    """The markdown row of one case from the metrics of its three methods."""
+    ppc, eso, pid = (by_method[f"{c}+{o}"] for c, o in METHODS)
+    rms_ppc, rms_pid = sw.rms_xy(ppc), sw.rms_xy(pid)
     yes = {True: "yes", False: "**no**"}
     return (f"| {name} | {mu} | {n} | {yes[ppc['funnel']['held']]} | "
-            f"{ppc['steady_state']['max_abs_xy']:.4f} | {_rms(ppc):.4f} | "
+            f"{ppc['steady_state']['max_abs_xy']:.4f} | {rms_ppc:.4f} | "
             f"{yes[pid['funnel']['held']]} | {pid['steady_state']['max_abs_xy']:.4f} | "
-            f"{_rms(pid):.4f} | {_rms(pid) / _rms(ppc):.2f} | {_est(ppc)} | {_est(eso)} | "
+            f"{rms_pid:.4f} | {rms_pid / rms_ppc:.2f} | {_est(ppc)} | {_est(eso)} | "
             f"{ppc['localization']['rmse_xy']:.4f} | "
-            f"{ppc.get('hitch_force', {}).get('peak', 0.0):.0f} |")
+            f"{sw.metric(ppc, ('hitch_force', 'peak')) or 0.0:.0f} |")
+
+
+def matrix(name: str, out: Path) -> list[str]:
+    """One sweep of ``name`` over :data:`GRID` × :data:`METHODS`; its table rows."""
+    rows = sw.sweep(name, GRID, METHODS, out=out)
+    cases: dict[tuple, dict[str, dict]] = {}
+    for r in rows:
+        key = (r["params"]["floor.mu"], r["params"]["trolleys"])
+        cases.setdefault(key, {})[sw.method_of(r)] = r["metrics"]
+    return [table_row(name, mu, n, cases[mu, n]) for mu in GRID["floor.mu"]
+            for n in GRID["trolleys"]]
 
 
 def main(names: list[str]) -> None:
     print(HEADER, flush=True)
-    for name in names or ["tow_circle", "airport_route"]:
-        for mu in (0.3, 0.5, 0.8):
-            for n in (0, 3):
-                print(case(name, mu, n), flush=True)
+    with tempfile.TemporaryDirectory(prefix="physics_matrix_") as tmp:
+        for name in names or SCENARIOS:
+            for line in matrix(name, Path(tmp) / name):
+                print(line, flush=True)
 
 
 if __name__ == "__main__":

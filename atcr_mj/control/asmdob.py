@@ -21,7 +21,7 @@ Discretisation at the control period ``h`` (deviations, named):
   amplitude ``k_d h``;
 * ``ζ``, ``d̂``, ``β̂`` — exact for their linear parts (``e^{−h/λ0}``, ``e^{−λ2 h}``,
   ``e^{−λ3 h}``), with the switching and driving terms held over the period, so any gain is
-  stable (paper notes, item 10);
+  stable (the paper is in continuous time);
 * ``σ̇`` in ``s`` is not measurable (``q̇`` is unknown); it is the backward difference
   ``(σ_k − σ_{k−1}) / h``;
 * ``σ_3`` is wrapped to ``[−π, π)`` because a measured heading may be wrapped;
@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import nonneg, open_unit, positive
 from .discrete import decay
 from .kinematics import T_times_u, wrap_angle
 from .switching import sgn, sgn_pow
@@ -55,6 +56,18 @@ class ASMDOBConfig:
     ks: float = field(default=0.1, metadata={"help": "k_s >= 0, robust gain on sgn(s)"})
     lambda3: float = field(default=10.0, metadata={"help": "lambda3 > 0, beta_hat leakage"})
     delta: float = field(default=0.0, metadata={"help": "boundary layer of sgn (0 = exact)"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "asmdob.") -> None:
+        """Signs of the gains (the ``c1 h < 2`` stability condition needs ``h``: the
+        scenario checks it)."""
+        for name in ("c1", "c2", "kd", "lambda0", "lambda1", "lambda2", "lambda3"):
+            positive(prefix + name, getattr(self, name))
+        open_unit(prefix + "alpha1", self.alpha1)
+        for name in ("ks", "delta"):
+            nonneg(prefix + name, getattr(self, name))
 
 
 class ASMDOB:

@@ -1,6 +1,6 @@
 """PID and SMC baselines with the PPC's structure (planar velocity → ``(v, φ)`` → heading).
 
-The paper names PID and SMC but gives neither law nor gains (paper notes, item 8). Both
+The paper names PID and SMC but gives neither law nor gains (the paper gives none). Both
 are written here with the same three steps as the PPC (:mod:`atcr_mj.control.controller`),
 with ``e = [x − x_d, y − y_d]``, ``e_3 = wrap(θ − φ)`` and the observer's ``d̂`` subtracted
 (``d̂ = 0`` with ``--observer none``, the paper's setting for the baselines).
@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import ControlOutput, HeadingShaper, model_error_rate
+from ..checks import choice, nonneg, positive
+from .controller import PHI_DOT_MODES, ControlOutput, HeadingShaper, model_error_rate
 from .kinematics import wrap_angle
 from .reference import RefSample
 from .switching import sgn
@@ -48,6 +49,16 @@ class PIDConfig:
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})
     phi_dot_tau: float = field(default=0.02, metadata={"help": "filter time constant (s)"})
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "pid.") -> None:
+        for name in ("kp", "ki", "kd", "kp_theta", "ki_theta", "kd_theta"):
+            nonneg(prefix + name, getattr(self, name))
+        for name in ("tau_d", "i_max", "phi_dot_tau"):
+            positive(prefix + name, getattr(self, name))
+        choice(prefix + "phi_dot", self.phi_dot, PHI_DOT_MODES)
+
 
 @dataclass
 class SMCConfig:
@@ -58,6 +69,15 @@ class SMCConfig:
     delta: float = field(default=0.0, metadata={"help": "boundary layer of sgn (0 = exact)"})
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})
     phi_dot_tau: float = field(default=0.02, metadata={"help": "filter time constant (s)"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "smc.") -> None:
+        for name in ("lam", "k", "K", "K_theta", "delta"):
+            nonneg(prefix + name, getattr(self, name))
+        positive(prefix + "phi_dot_tau", self.phi_dot_tau)
+        choice(prefix + "phi_dot", self.phi_dot, PHI_DOT_MODES)
 
 
 class PID:

@@ -7,7 +7,7 @@ All three controllers (PPC, SMC, PID) have the paper's backstepping structure:
    ``φ`` unwrapped so it is continuous);
 3. make ``θ`` track ``φ`` with an ω law that contains ``φ̇`` (eq. (34) for PPC).
 
-``φ̇`` (paper notes, item 5) comes from :class:`HeadingShaper` in one of two documented ways:
+``φ̇`` (the paper does not say how) comes from :class:`HeadingShaper` in one of two documented ways:
 
 * ``analytic`` (default): ``φ̇ = (m1 ṁ2 − m2 ṁ1) / ‖m‖²``, where each controller supplies
   ``ṁ`` by the chain rule along its own nominal step-1 closed loop;

@@ -20,6 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import nonneg, positive, rows
+from ..errors import ConfigError
+
 Array = np.ndarray
 
 
@@ -52,6 +55,19 @@ class DisturbanceConfig:
         default=(0.0, 0.0, 0.0), metadata={"help": "band-limited noise std per channel"}
     )
     noise_band_hz: float = field(default=2.0, metadata={"help": "noise bandwidth in Hz"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "disturbance.") -> None:
+        rows(prefix + "sines", self.sines, 4, "[channel, amplitude, omega, phase]")
+        for i, row in enumerate(self.sines):
+            if row[0] not in (0, 1, 2):
+                raise ConfigError(prefix + "sines", f"row {i}: channel must be 0, 1 or 2, "
+                                  f"got {row[0]:g}")
+        for i, s in enumerate(self.noise_std):
+            nonneg(prefix + "noise_std", s, f" per channel (channel {i})")
+        positive(prefix + "noise_band_hz", self.noise_band_hz, " Hz")
 
 
 class Disturbance:

@@ -1,6 +1,6 @@
 """Linear extended state observer (ESO), the paper's comparison observer (Sec. IV).
 
-The paper gives no ESO design (paper notes, item 8). This is the standard bandwidth-
+The paper gives no ESO design (the paper gives none). This is the standard bandwidth-
 parametrised linear ESO (Gao, 2003) applied channel by channel to eq. (1)::
 
     q̂̇ = T(θ) u + d̂ + β1 (q − q̂),     d̂̇ = β2 (q − q̂),     β1 = 2 ω_o,  β2 = ω_o²,
@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import positive
 from .discrete import zoh
 from .kinematics import T_times_u, wrap_angle
 
@@ -26,6 +27,12 @@ Array = np.ndarray
 @dataclass
 class ESOConfig:
     omega_o: float = field(default=50.0, metadata={"help": "ESO bandwidth omega_o > 0 (rad/s)"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "eso.") -> None:
+        positive(prefix + "omega_o", self.omega_o)
 
 
 class ESO:

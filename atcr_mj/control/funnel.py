@@ -15,7 +15,7 @@ Its derivative, eq. (22), is ``η̇ = Φ + Λ ė`` with (erratum fixed: ``Λ_i``
 Useful identities used by the controller: ``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)`` and
 ``−Λ_i⁻¹ φ_i = ρ̇_i e_i / ρ_i``.
 
-Funnel exit (paper notes, item 7). ``η`` is undefined for ``|r_i| ≥ 1``. The policy here,
+Funnel exit (the paper leaves it undefined). ``η`` is undefined for ``|r_i| ≥ 1``. The policy here,
 ``saturate``: ``r_i`` is clipped to ``±r_max`` (default 0.95) before ``η``, ``Λ`` and ``Φ`` are
 formed, so every output stays finite; the step is flagged in ``violated`` and counted by the
 metrics. Why not ``r_max → 1``: the paper's laws premultiply by ``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)``,
@@ -31,6 +31,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ..checks import open_unit
+from ..errors import ConfigError
 
 Array = np.ndarray
 
@@ -54,6 +57,25 @@ class FunnelConfig:
     r_max: float = field(
         default=0.95, metadata={"help": "exit policy: |e/(eps rho)| is clipped to r_max"}
     )
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "funnel.") -> None:
+        for i, ax in enumerate("x y theta".split()):
+            if not 0 < self.eps[i] <= 1:
+                raise ConfigError(prefix + "eps", f"must be in (0, 1] per axis, got "
+                                  f"{self.eps[i]} ({ax})")
+            if not self.rho_inf[i] > 0:
+                raise ConfigError(prefix + "rho_inf", f"must be > 0, got {self.rho_inf[i]} "
+                                  f"({ax})")
+            if not self.rho0[i] > self.rho_inf[i]:
+                raise ConfigError(prefix + "rho0", f"must be > rho_inf per axis (rho0 > "
+                                  f"rho_inf > 0), got rho0={self.rho0[i]} "
+                                  f"rho_inf={self.rho_inf[i]} ({ax})")
+            if not self.k_rho[i] > 0:
+                raise ConfigError(prefix + "k_rho", f"must be > 0, got {self.k_rho[i]} ({ax})")
+        open_unit(prefix + "r_max", self.r_max)
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,9 @@ of the two sides at ``y_ICRl = −y_ICRr = χ b / 2``::
 so the inverse map is ``V_{l,r} = v ∓ ω χ b / 2``; front and rear wheels of a side share a
 speed. ``b`` is the geometric track and ``χ ≥ 1`` the *effective-track factor*: ``χ = 1`` is
 the ideal differential drive, real skid-steer robots need more (Clearpath Husky uses 1.875).
-``χ`` depends on the floor friction; :mod:`atcr_mj.calibrate` measures ``χ(μ)`` and stores a
-quadratic fit in ``models/calibration.json``, which the mapper uses by default.
+``χ`` depends on the floor friction; :mod:`atcr_mj.calibrate` measures ``χ(μ)`` and ships a
+quadratic fit (``models/calibration.json``, read by ``atcr_mj.world.assets.load_calibration``:
+this module reads no files); whoever builds the mapper passes it to :func:`chi_of_mu`.
 
 Limits that preserve the commanded curvature ``κ = ω / v``: the whole wheel-speed vector
 is scaled by one factor ``s ∈ [0, 1]``, the largest that keeps every wheel within
@@ -23,15 +24,11 @@ observers are given it, which keeps the disturbance estimate from winding up on 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 Array = np.ndarray
-
-CALIBRATION_FILE = Path(__file__).resolve().parents[2] / "models" / "calibration.json"
 
 
 @dataclass
@@ -56,13 +53,6 @@ class MapperConfig:
     wheel_speed_max: float = field(
         default=0.0, metadata={"help": "wheel speed limit (rad/s); 0 = the robot's limit"}
     )
-
-
-def load_calibration(path: Path = CALIBRATION_FILE) -> dict | None:
-    """The stored ``χ(μ)`` calibration, or ``None`` if it was never run."""
-    if not path.exists():
-        return None
-    return json.loads(path.read_text())
 
 
 def chi_of_mu(mu: Array | float, calibration: dict | None, trolleys: int = 0) -> Array:

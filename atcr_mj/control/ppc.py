@@ -15,7 +15,7 @@ Errata and choices (README, "Deviations"):
   (erratum). Substituting eq. (30) into (26) actually leaves ``η_i Λ_i d̃_vi``, so the
   robustness condition on ``k3`` is ``k3 > Λ_i |d̃_vi|``; the code does not depend on it.
 * Heading gains ``k1_theta``, ``k2_theta`` default to 0, meaning "the same as ``k1``, ``k2``"
-  as in eq. (34); a faster heading loop can be set (paper notes, item 6).
+  as in eq. (34); a faster heading loop can be set (the paper assumes θ = φ in step 1).
 * ``φ̇`` (item 5): analytic by default. Inside the funnel ``Λ_i⁻¹ = ερ − e²/(ερ)`` and
   ``−Λ_i⁻¹ φ_i = ρ̇ e / ρ``, so with ``H(η) = k1 η + k2 sgn^p η + k3 sgn η``::
 
@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import ControlOutput, HeadingShaper, model_error_rate
+from ..checks import choice, nonneg, open_unit, positive
+from .controller import PHI_DOT_MODES, ControlOutput, HeadingShaper, model_error_rate
 from .funnel import Funnel, FunnelState
 from .kinematics import wrap_angle
 from .reference import RefSample
@@ -58,6 +59,17 @@ class PPCConfig:
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})
     phi_dot_tau: float = field(default=0.02, metadata={"help": "filter time constant (s)"})
     eta_floor: float = field(default=1e-3, metadata={"help": "floor of |eta| in d sgn^p"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "ppc.") -> None:
+        for name in ("k1", "k2", "k3", "k3_theta", "phi_dot_tau", "eta_floor"):
+            positive(prefix + name, getattr(self, name))
+        for name in ("k1_theta", "k2_theta", "delta"):  # 0 = "same as k1/k2" / exact sgn
+            nonneg(prefix + name, getattr(self, name))
+        open_unit(prefix + "p", self.p)
+        choice(prefix + "phi_dot", self.phi_dot, PHI_DOT_MODES)
 
 
 def _H(eta: Array, k1: Array, k2: Array, k3: Array, p: float, delta: float) -> Array:

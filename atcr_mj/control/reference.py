@@ -1,6 +1,7 @@
 """Reference trajectories ``p_d(t)`` with velocity ``ṗ_d`` and acceleration ``p̈_d``.
 
-Each reference is a small object with ``sample(t) -> RefSample`` where ``t`` is a scalar or
+Each reference is a small object with ``sample(t) -> RefSample`` (the :class:`Reference`
+protocol, beside ``Plant``, ``Observer`` and ``Controller``) where ``t`` is a scalar or
 an ``(N,)`` array; positions, velocities and accelerations come back with shape ``(N, 2)``.
 Only ``(x_d, y_d)`` is a command (the paper, Sec. III-B: ``θ_d`` follows from the path),
 ``heading`` is the tangent direction ``atan2(ẏ_d, ẋ_d)`` given for plots and initial poses.
@@ -16,8 +17,10 @@ Only ``(x_d, y_d)`` is a command (the paper, Sec. III-B: ``θ_d`` follows from t
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 Array = np.ndarray
 
@@ -34,6 +37,12 @@ class RefSample:
     def heading(self) -> Array:
         """Path tangent ``atan2(ẏ_d, ẋ_d)``, shape (N,)."""
         return np.arctan2(self.v[:, 1], self.v[:, 0])
+
+
+class Reference(Protocol):
+    """What the closed loop needs of a reference: ``sample(t)`` for a scalar or ``(K,)`` t."""
+
+    def sample(self, t: Array | float) -> RefSample: ...
 
 
 def _as_t(t: Array | float) -> Array:
@@ -108,31 +117,6 @@ class Ramped:
                          base.a * tau_d[:, None] ** 2 + base.v * tau_dd[:, None])
 
 
-def _natural_cubic_spline(u: Array, y: Array) -> Array:
-    """Second derivatives ``M`` of the natural cubic spline through ``(u_k, y_k)``.
-
-    Solves the tridiagonal system ``h_{k-1} M_{k-1} + 2(h_{k-1}+h_k) M_k + h_k M_{k+1} = 6
-    (Δ_k − Δ_{k-1})`` with ``M_0 = M_n = 0``. ``y`` has shape (n+1, d).
-    """
-    n = len(u) - 1
-    h = np.diff(u)
-    M = np.zeros_like(y)
-    if n < 2:
-        return M
-    A = np.zeros((n - 1, n - 1))
-    rhs = np.zeros((n - 1, y.shape[1]))
-    delta = np.diff(y, axis=0) / h[:, None]
-    for k in range(1, n):
-        A[k - 1, k - 1] = 2 * (h[k - 1] + h[k])
-        if k > 1:
-            A[k - 1, k - 2] = h[k - 1]
-        if k < n - 1:
-            A[k - 1, k] = h[k]
-        rhs[k - 1] = 6 * (delta[k] - delta[k - 1])
-    M[1:n] = np.linalg.solve(A, rhs)
-    return M
-
-
 class WaypointPath:
     """Smooth path through waypoints, time-parametrised by a speed profile.
 
@@ -161,7 +145,7 @@ class WaypointPath:
         u = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         if np.any(np.diff(u) <= 0):
             raise ValueError("consecutive waypoints must differ")
-        self._u, self._y, self._M = u, pts, _natural_cubic_spline(u, pts)
+        self._spline = CubicSpline(u, pts, bc_type="natural", axis=0)
         # dense arc-length table
         ud = np.linspace(0.0, u[-1], max(200, int(u[-1] / 0.005)))
         p, p_u, p_uu = self._eval(ud)
@@ -194,15 +178,8 @@ class WaypointPath:
 
     def _eval(self, uq: Array) -> tuple[Array, Array, Array]:
         """Spline value and first two derivatives in the chord parameter."""
-        u, y, M = self._u, self._y, self._M
-        k = np.clip(np.searchsorted(u, uq, side="right") - 1, 0, len(u) - 2)
-        h = (u[k + 1] - u[k])[:, None]
-        a = (u[k + 1][:, None] - uq[:, None]) / h
-        b = 1.0 - a
-        p = a * y[k] + b * y[k + 1] + ((a**3 - a) * M[k] + (b**3 - b) * M[k + 1]) * h**2 / 6
-        p_u = (y[k + 1] - y[k]) / h + ((-3 * a**2 + 1) * M[k] + (3 * b**2 - 1) * M[k + 1]) * h / 6
-        p_uu = a * M[k] + b * M[k + 1]
-        return p, p_u, p_uu
+        sp = self._spline
+        return sp(uq), sp(uq, 1), sp(uq, 2)
 
     def sample(self, t: Array | float) -> RefSample:
         t = np.clip(_as_t(t), 0.0, self.duration)

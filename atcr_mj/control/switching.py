@@ -1,7 +1,7 @@
 """The paper's switching functions (Notation, Sec. I) and their boundary-layer variants.
 
 ``sgn(x)`` is the element-wise sign and ``sgn^a(x) = |x|^a sgn(x)``. In discrete time the
-exact sign chatters (paper notes, item 9), so every switching term can take a boundary
+exact sign chatters (in discrete time), so every switching term can take a boundary
 layer ``δ > 0``: ``sgn(x) ≈ tanh(x/δ)`` and ``sgn^a(x) ≈ |x|^a tanh(x/δ)``. ``δ = 0`` (the
 default everywhere) is the paper's exact form.
 """

@@ -8,8 +8,8 @@ the sensing model (:mod:`atcr_mj.sensing`): the controller and the observer see 
     for k = 0 … K:
         truth_k  = plant.truth()                              # q, gyro rate, wheel angles
         q̂_k      = sensing.update(k, truth_k)                 # perfect: q̂ = q
-        d̂_k      = observer.update(q̂_k, u_{k−1}^applied)      # anti-windup: applied input
-        u_k      = controller(t_k, q̂_k, ref(t_k), d̂_k)
+        d̂_k, d̂̇_k = observer.update(q̂_k, u_{k−1}^applied)    # anti-windup: applied input
+        u_k      = controller(t_k, q̂_k, ref(t_k), d̂_k, d̂̇_k)  # d̂̇ feeds the analytic φ̇
         u_k^app  = plant.apply(u_k)                           # saturation, wheel mapping
         record tick k (d_true_k: the disturbance of [t_{k−1}, t_k] under u_{k−1}^applied)
         plant.advance(h)                                      # physics substeps / RK4
@@ -34,7 +34,7 @@ from ..control.controller import Controller
 from ..control.funnel import Funnel
 from ..control.kinematics import wrap_angle
 from ..control.observer import Observer
-from ..control.reference import RefSample
+from ..control.reference import Reference, RefSample
 from ..sensing import Sensing
 from ..trace import Trace
 
@@ -68,7 +68,7 @@ def closed_loop(
     plant: Plant,
     controller: Controller,
     observer: Observer,
-    reference,
+    reference: Reference,
     funnel: Funnel,
     duration: float,
     h: float,

@@ -54,6 +54,9 @@ class KinematicPlant:
         vw = np.stack([v, v, w], axis=1)
 
         def f(q: Array, d: Array) -> Array:
+            # kinematics.unicycle_rhs(q, u, d), with [v, v, ω] formed once per period
+            # instead of at each of the 4·steps stages (the paper's plant at 1 kHz is the
+            # hot loop of the kinematic study)
             th = q[:, 2:3]
             return vw * np.concatenate([np.cos(th), np.sin(th), np.ones_like(th)], axis=1) + d
 

@@ -1,16 +1,10 @@
 """Physics engines: ``mujoco`` (one MjData per simulation) and ``batch`` (``mujoco.batch``).
 
 One plant, :class:`PhysicsPlant`, advances ``N`` simulations that share a compiled model
-structure (same number of trolleys and floor tiles); each simulation may have its own
-parameters (friction, masses, seed), compiled into its own ``MjModel``. Two steppers move
-them and expose the same ``(N, …)`` arrays, so every line of sensing, mapping and recording
-below is shared:
-
-* :class:`DataStepper` — one ``MjData`` per simulation and ``mj_step`` (``--engine mujoco``;
-  ``N = 1`` for a single run, or the "naive loop" of the benchmark);
-* :class:`BatchStepper` — ``mujoco.batch.Batch`` with ``set_models``, stepping all
-  simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
-  bit-identical to an ``mj_step`` loop, so both give the same trace.
+structure (same number of trolleys and floor tiles); each simulation has its own world and
+drive parameters (:class:`~atcr_mj.engines.params.SimParams`: friction, masses, …), compiled
+into its own ``MjModel``. Two steppers (:mod:`atcr_mj.engines.steppers`) move them and expose
+the same ``(N, …)`` arrays, so every line of sensing, mapping and recording below is shared.
 
 Per control tick of period ``h`` (a whole multiple of the model's 2 ms step):
 
@@ -51,10 +45,11 @@ import mujoco
 import numpy as np
 
 from ..control.kinematics import unwrap_towards
-from ..control.mapper import WheelMapper, chi_of_mu, load_calibration
 from ..errors import ConfigError
+from ..world.couplings import hitch_force
 from ..world.robot import clamp_speed_integrators
-from ..world.trolleys import hitch_force
+from .params import SimParams, build_mapper, check_batchable
+from .steppers import BatchStepper, DataStepper
 
 Array = np.ndarray
 
@@ -91,148 +86,22 @@ def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
     return dq / h - np.column_stack([np.cos(mid) * s, np.sin(mid) * s, u[:, 1]])
 
 
-# ----------------------------------------------------------------------------- steppers
-
-
-class DataStepper:
-    """``N`` independent ``MjData``, stepped one after the other with ``mj_step``."""
-
-    def __init__(self, scenes, base_body: int) -> None:
-        self.models = [s.model for s in scenes]
-        self.datas = [s.make_data() for s in scenes]
-        self.base = base_body
-
-    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
-        for i, c in zip(ids, ctrl, strict=True):
-            self.datas[i].ctrl[act] = c
-
-    def step(self, ids: Array, nstep: int) -> dict[int, str]:
-        errors = {}
-        for i in ids:
-            try:
-                mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
-            except mujoco.FatalError as exc:  # pragma: no cover - depends on MuJoCo
-                errors[int(i)] = str(exc)
-        return errors
-
-    def read(self) -> dict[str, Array]:
-        d, b = self.datas, self.base
-        if not hasattr(self, "_shapes"):
-            x = d[0]
-            self._shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
-                            "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
-                            "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
-                            "warnings": x.warning.number.shape,
-                            "warning_info": x.warning.lastinfo.shape, "time": ()}
-        out = {k: np.empty((len(d),) + v) for k, v in self._shapes.items()}  # callers keep them
-        for i, x in enumerate(d):
-            out["sensordata"][i] = x.sensordata
-            out["qpos"][i] = x.qpos
-            out["qvel"][i] = x.qvel
-            out["actuator_force"][i] = x.actuator_force
-            out["base_xpos"][i] = x.xpos[b]
-            out["base_xmat"][i] = x.xmat[b]
-            out["xpos"][i] = x.xpos
-            out["warnings"][i] = x.warning.number
-            out["warning_info"][i] = x.warning.lastinfo
-            out["time"][i] = x.time
-        return out
-
-    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
-        self.models[i].geom_friction[geoms, 0] = mu
-
-    def act(self, cols: Array) -> Array:
-        return np.array([d.act[cols] for d in self.datas])
-
-    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
-        for i, a in zip(ids, act, strict=True):
-            self.datas[i].act[cols] = a
-
-
-class BatchStepper:
-    """All simulations in one ``mujoco.batch.Batch`` (one compiled model each)."""
-
-    FIELDS = ("sensordata", "qpos", "qvel", "actuator_force", "xpos", "xmat", "time", "ctrl",
-              "act")
-
-    def __init__(self, scenes, base_body: int, nthread: int = 0) -> None:
-        import mujoco.batch
-
-        self.models = [s.model for s in scenes]
-        self.batch = mujoco.batch.Batch(self.models[0], len(scenes), nthread=nthread)
-        self.batch.set_models(self.models)
-        # bind before stepping: a derived field bound later reads zero until the next call
-        self.f = {name: self.batch.bind(name) for name in self.FIELDS}
-        self.batch.reset()
-        self.base = base_body
-        self._error = mujoco.batch.SimulationError
-
-    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
-        c = self.f["ctrl"]
-        c[np.ix_(ids, act)] = ctrl
-
-    def step(self, ids: Array, nstep: int) -> dict[int, str]:
-        if getattr(self, "_dirty", False):
-            self.batch.set_models(self.models)
-            self._dirty = False
-        try:
-            self.batch.step(ids=np.asarray(ids, dtype=np.int64), nstep=nstep)
-        except self._error as exc:
-            return {int(i): self.batch.error(int(i)) for i in exc.ids}
-        return {}
-
-    def read(self) -> dict[str, Array]:
-        f = self.f
-        return {
-            "sensordata": f["sensordata"].copy(),
-            "qpos": f["qpos"].copy(),
-            "qvel": f["qvel"].copy(),
-            "actuator_force": f["actuator_force"].copy(),
-            "base_xpos": f["xpos"][:, self.base].copy(),
-            "base_xmat": f["xmat"][:, self.base].copy(),
-            "xpos": f["xpos"].copy(),
-            "warnings": np.asarray(self.batch.warning)[..., 1].copy(),
-            "warning_info": np.asarray(self.batch.warning)[..., 0].copy(),
-            "time": f["time"].copy(),
-        }
-
-    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
-        self.models[i].geom_friction[geoms, 0] = mu
-        self._dirty = True  # the batch reads the models again (once) before the next step
-
-    def act(self, cols: Array) -> Array:
-        return self.f["act"][:, cols].copy()
-
-    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
-        self.f["act"][np.ix_(ids, cols)] = act
-
-
 # ----------------------------------------------------------------------------- plant
-
-
-def _check_batchable(cfgs) -> None:
-    first = cfgs[0]
-    for c in cfgs[1:]:
-        if c.trolleys != first.trolleys or len(c.floor.patches) != len(first.floor.patches):
-            raise ValueError("simulations of one batch must share trolleys and floor patches")
-        if c.h != first.h or c.robot.wheel_speed_limit != first.robot.wheel_speed_limit:
-            raise ValueError("simulations of one batch must share control_dt and robot limits")
-        if (c.mapper.wheel_accel_max, c.mapper.wheel_speed_max) != (
-                first.mapper.wheel_accel_max, first.mapper.wheel_speed_max):
-            raise ValueError("simulations of one batch must share mapper limits")
 
 
 class PhysicsPlant:
     """A batched :class:`~atcr_mj.engines.base.Plant` on MuJoCo (see the module docstring).
 
-    ``cfgs`` gives one config per simulation (or one config for a single run); ``stepper``
-    is ``"data"`` (one MjData each) or ``"batch"`` (``mujoco.batch``, ``nthread`` threads).
+    ``params`` gives the world and drive of each simulation (:class:`SimParams`, e.g.
+    ``SimParams.of(cfg)``); ``stepper`` is ``"data"`` (one MjData each) or ``"batch"``
+    (``mujoco.batch``, ``nthread`` threads). The plant never sees a whole scenario config.
     """
 
-    def __init__(self, cfgs, stepper: str = "data", nthread: int = 0) -> None:
-        self.cfgs = list(cfgs) if isinstance(cfgs, (list, tuple)) else [cfgs]
-        _check_batchable(self.cfgs)
-        self.n = len(self.cfgs)
+    def __init__(self, params: list[SimParams], stepper: str = "data",
+                 nthread: int = 0) -> None:
+        self.params = list(params)
+        check_batchable(self.params)
+        self.n = len(self.params)
         self.stepper_kind, self.nthread = stepper, nthread
 
     # ------------------------------------------------------------------ set-up
@@ -240,7 +109,7 @@ class PhysicsPlant:
         from ..world.scene import build_scene
 
         scenes = []
-        for c, pose in zip(self.cfgs, q0, strict=True):
+        for c, pose in zip(self.params, q0, strict=True):
             try:
                 scenes.append(build_scene(c.robot, c.trolley, c.floor, c.trolleys, tuple(pose)))
             except ValueError as exc:
@@ -248,7 +117,7 @@ class PhysicsPlant:
                 raise ConfigError(field, str(exc)) from None
         self.scenes = scenes
         info = self.info = scenes[0].info
-        cfg = self.cfgs[0]
+        cfg = self.params[0]
         dt = scenes[0].model.opt.timestep
         ratio = cfg.h / dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -258,25 +127,17 @@ class PhysicsPlant:
         base = info.base_body_id
         self.stepper = (BatchStepper(scenes, base, self.nthread) if self.stepper_kind == "batch"
                         else DataStepper(scenes, base))
-        cal = load_calibration()
-        # the mapper assumes the configured floor μ (mapper.mu), never the true one
-        chi = np.array([c.mapper.track_factor if c.mapper.track_factor > 0
-                        else float(chi_of_mu(c.mapper.mu, cal, c.trolleys)) for c in self.cfgs])
-        mc = cfg.mapper
-        self.mapper = WheelMapper(info.wheel_radius, info.track, chi,
-                                  mc.wheel_speed_max or cfg.robot.wheel_speed_limit,
-                                  mc.wheel_accel_max, cfg.h)
-        self.mapper.reset(self.n)
-        self.chi = chi
+        self.mapper = build_mapper(self.params, info)
+        self.chi = self.mapper.chi
         self.act = np.asarray(info.wheel_actuator_ids)
         self.wdof = np.asarray(info.wheel_dof_adrs)
         self.y_w = np.array([1, -1, 1, -1]) * info.half_track  # fl, fr, rl, rr
-        self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.cfgs])
+        self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.params])
         # the wheel drives' PI integrators (activations), clamped once per tick (anti-windup)
         m0 = scenes[0].model
         self.act_cols = np.asarray(m0.actuator_actadr[self.act])
-        self.kp = np.array([[c.robot.speed_kp] for c in self.cfgs])
-        self.ki = np.array([[c.robot.speed_ki] for c in self.cfgs])
+        self.kp = np.array([[c.robot.speed_kp] for c in self.params])
+        self.ki = np.array([[c.robot.speed_ki] for c in self.params])
         self.floor_ids = np.asarray(info.floor_geom_ids)
         self._mu_now = [None] * self.n
         # friction schedule: write every floor's μ once, then only at each run's step time
@@ -329,7 +190,7 @@ class PhysicsPlant:
         ids = np.nonzero(self.alive)[0]
         pending = []
         for i in self._mu_pending:  # the floor friction schedule, written only when it changes
-            fc = self.cfgs[i].floor
+            fc = self.params[i].floor
             mu = floor_friction_at(float(self.state["time"][i]), fc, self.scenes[i].info.floor_mu)
             if self._mu_now[i] is None or not np.array_equal(mu, self._mu_now[i]):
                 self.stepper.set_friction(int(i), self.floor_ids, mu)

@@ -26,12 +26,12 @@ PHYSICS_KEYS = (
 )
 
 
-def _get(d: Any, dotted: str) -> Any:
-    """``d["a"]["b"]`` for ``"a.b"`` (or a flat ``d["a.b"]``); ``None`` if absent."""
-    if isinstance(d, dict) and dotted in d:
-        return d[dotted]
+def _dotted(d: Any, key: str) -> Any:
+    """``d["a"]["b"]`` for the dotted key ``"a.b"`` (or a flat ``d["a.b"]``); ``None`` if absent."""
+    if isinstance(d, dict) and key in d:
+        return d[key]
     cur = d
-    for part in dotted.split("."):
+    for part in key.split("."):
         if not isinstance(cur, dict) or part not in cur:
             return None
         cur = cur[part]
@@ -113,9 +113,9 @@ def write_run_report(out: Path, metrics: dict, figures: list[Path]) -> Path:
 
     lines += ["## Metrics", "", "| metric | x | y | theta |", "|---|---|---|---|"]
     for stat in ("rms", "max", "mean"):
-        vals = [_fmt(_get(m, f"error.{ax}.{stat}")) for ax in AXES]
+        vals = [_fmt(_dotted(m, f"error.{ax}.{stat}")) for ax in AXES]
         lines.append(f"| error {stat} | " + " | ".join(vals) + " |")
-    vals = [_fmt(_get(m, f"estimation.rmse.{ax}")) for ax in AXES]
+    vals = [_fmt(_dotted(m, f"estimation.rmse.{ax}")) for ax in AXES]
     lines.append("| estimation RMSE | " + " | ".join(vals) + " |")
     lines.append("")
     lines += ["| metric | value |", "|---|---|"]
@@ -129,7 +129,7 @@ def write_run_report(out: Path, metrics: dict, figures: list[Path]) -> Path:
     lines.append(f"| estimation settle time (tol {_fmt(est.get('settle_tol'))}) | "
                  f"{_fmt(settle, ' s') if settle is not None else 'never'} |")
     for key in PHYSICS_KEYS:
-        v = _get(m, key)
+        v = _dotted(m, key)
         if v is not None:
             lines.append(f"| {key} | {_fmt(v)} |")
     if m.get("wall_time_s") is not None:
@@ -158,11 +158,11 @@ def write_compare_report(out: Path, table_md: str, rows: list[dict],
         line = f"- **{_label(r)}** — status **{r.get('status', '?')}** · "
         line += _funnel_line(r.get("funnel"))
         if r.get("observer", "none") not in (None, "", "none"):
-            rm = [_fmt(_get(r, f"estimation.rmse.{ax}")) for ax in AXES]
-            settle = _get(r, "estimation.settle_s")
+            rm = [_fmt(_dotted(r, f"estimation.rmse.{ax}")) for ax in AXES]
+            settle = _dotted(r, "estimation.settle_s")
             line += (f" · observer RMSE x/y/θ: {' / '.join(rm)}"
                      f" (settles {_fmt(settle, ' s') if settle is not None else 'never'})")
-        ex, ey = _get(r, "error.x.rms"), _get(r, "error.y.rms")
+        ex, ey = _dotted(r, "error.x.rms"), _dotted(r, "error.y.rms")
         if ex is not None or ey is not None:
             line += f" · error RMS x/y: {_fmt(ex)} / {_fmt(ey)}"
         if r.get("fault"):

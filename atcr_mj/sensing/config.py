@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..checks import choice, integer, nonneg, positive
 from ..errors import ConfigError
 
 _DEG = math.pi / 180.0
@@ -153,44 +154,24 @@ class SensingConfig:
         },
     )
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "sensing.") -> None:
         """Raise :class:`ConfigError` naming the first bad field and the allowed values."""
-        if self.mode not in MODES:
-            raise ConfigError("sensing.mode", f"unknown mode {self.mode!r}; allowed: "
-                              + ", ".join(MODES))
-        if self.delayed not in DELAYED:
-            raise ConfigError("sensing.delayed", f"unknown value {self.delayed!r}; allowed: "
-                              + ", ".join(DELAYED))
-        cpr = self.encoder_cpr
-        if isinstance(cpr, bool) or not isinstance(cpr, int) or cpr < 1:
-            raise ConfigError("sensing.encoder_cpr",
-                              f"must be an integer >= 1 count per wheel turn, got {cpr!r}")
-        _positive("fix_rate_hz", self.fix_rate_hz, "Hz")
-        _positive("fix_sigma_xy", self.fix_sigma_xy, "m")
-        _positive("fix_sigma_theta", self.fix_sigma_theta, "rad", upper=math.pi)
-        _positive("init_sigma_xy", self.init_sigma_xy, "m")
-        _positive("init_sigma_theta", self.init_sigma_theta, "rad", upper=math.pi)
+        choice(prefix + "mode", self.mode, MODES)
+        choice(prefix + "delayed", self.delayed, DELAYED)
+        integer(prefix + "encoder_cpr", self.encoder_cpr, 1, what=" count per wheel turn")
+        positive(prefix + "fix_rate_hz", self.fix_rate_hz, " Hz")
+        positive(prefix + "fix_sigma_xy", self.fix_sigma_xy, " m")
+        positive(prefix + "fix_sigma_theta", self.fix_sigma_theta, " rad", upper=math.pi)
+        positive(prefix + "init_sigma_xy", self.init_sigma_xy, " m")
+        positive(prefix + "init_sigma_theta", self.init_sigma_theta, " rad", upper=math.pi)
         for name, unit in (("gyro_noise_density", "rad/s/sqrt(Hz)"), ("gyro_bias", "rad/s"),
                            ("q_v", "1/sqrt(Hz)"), ("q_lat", "m/s/sqrt(Hz)"),
                            ("q_omega", "rad/s/sqrt(Hz)"), ("q_bias", "rad/s/sqrt(s)")):
-            _non_negative(name, getattr(self, name), unit)
+            nonneg(prefix + name, getattr(self, name), f" {unit}")
         lat = self.fix_latency
         if not (isinstance(lat, (int, float)) and 0.0 <= lat < MAX_LATENCY):
-            raise ConfigError("sensing.fix_latency",
+            raise ConfigError(prefix + "fix_latency",
                               f"must be >= 0 s and < {MAX_LATENCY:g} s, got {lat!r}")
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def _positive(name: str, x: object, unit: str, upper: float = math.inf) -> None:
-    if not (_is_number(x) and 0.0 < x < upper):  # type: ignore[operator]
-        bound = "" if upper == math.inf else f" and < {upper:g} {unit}"
-        raise ConfigError(f"sensing.{name}", f"must be a finite number > 0 {unit}{bound}, "
-                          f"got {x!r}")
-
-
-def _non_negative(name: str, x: object, unit: str) -> None:
-    if not (_is_number(x) and x >= 0.0):  # type: ignore[operator]
-        raise ConfigError(f"sensing.{name}", f"must be a finite number >= 0 {unit}, got {x!r}")

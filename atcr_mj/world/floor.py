@@ -1,11 +1,12 @@
 """Floor with uniform friction, rectangular friction patches and a timed friction step.
 
-MuJoCo has no per-location friction (issue #717), so each friction region is its own geom.
-Contact friction between two geoms is the element-wise max of their frictions unless one
-has a higher ``priority``, whose friction *and condim* then win (mujoco-facts.md). Priorities:
-robot wheels 0 and trolley casters 0 < floor geoms 1, so the floor/patch mu governs tyre and
-caster contacts (a wet patch is wet for trolleys too); with ``trolley.caster_friction > 0``
-the casters get priority 2 and keep their own friction on every tile.
+MuJoCo has no per-location friction, so each friction region is its own geom. Contact
+friction between two geoms is the element-wise max of their frictions unless one has a
+higher ``priority``, whose friction *and condim* then win (MuJoCo's contact-parameter
+mixing rules). Priorities: robot wheels 0 and trolley casters 0 < floor geoms 1, so the
+floor/patch mu governs tyre and caster contacts (a wet patch is wet for trolleys too); with
+``trolley.caster_friction > 0`` the casters get priority 2 and keep their own friction on
+every tile.
 
 Layout. Without patches the floor is one plane ``"floor"``. With patches the floor is a set
 of *coplanar* box tiles (top face at z = 0) that partition ``[-size, size]²``: the patch
@@ -14,15 +15,18 @@ equal cells along x are merged into one box. A plane cannot be combined with pat
 a coplanar tile would double every contact (plane + tile, averaging the frictions), and a
 raised tile is a step (measured: 1 mm ledge -> 0.10 m/s vertical jolt at 0.5 m/s). Over a
 seam a wheel briefly has one contact per tile (mixed friction, a physical transition).
-Patches must not overlap.
+Patches must not overlap. Importing this module does not import ``mujoco``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
 
 FLOOR_NAME = "floor"
 TILE_HALF_THICKNESS = 0.05
@@ -113,6 +117,8 @@ def tile_floor(size: float, base_mu: float, patches: list[Rect]) -> list[tuple[R
 
 def add_floor(spec: mujoco.MjSpec, cfg: FloorConfig) -> FloorLayout:
     """Add the floor (plane, or coplanar tiles when there are patches) to ``spec``."""
+    import mujoco
+
     if cfg.mu < 0:
         raise ValueError(f"floor mu must be >= 0, got {cfg.mu}")
     patches = check_patches(cfg.patches, cfg.size)

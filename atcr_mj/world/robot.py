@@ -1,11 +1,11 @@
-"""ATCR robot asset (``models/atcr.xml``) and its run-time overridable parameters.
+"""ATCR robot asset (the shipped ``atcr.xml``) and its run-time overridable parameters.
 
 The robot is a 4-wheel skid-steer base. Ideal (no-slip, unicycle) kinematics with track ``b``
 and wheel radius ``r``: ``u_left = (v - ω b/2)/r``, ``u_right = (v + ω b/2)/r``; in MuJoCo the
 achieved yaw rate is well below ``ω`` because the wheels must skid sideways to turn
-(see /work/shared/notes/mujoco-facts.md, "Skid-steer turning", and :mod:`atcr_mj.calibrate`).
+(measured: see :mod:`atcr_mj.calibrate`).
 
-Wheel drive (issue 9). Each wheel has a servo motor behind a gearbox, modelled as
+Wheel drive. Each wheel has a servo motor behind a gearbox, modelled as
 
 * **inertia**: the wheel joint's armature is the reflected rotor + gearbox inertia,
   ``N² (J_m + J_g)`` (derived here from ``gear_ratio``, ``rotor_inertia``,
@@ -45,19 +45,29 @@ Wheel drive (issue 9). Each wheel has a servo motor behind a gearbox, modelled a
   1 m/s at μ 0.5 takes 0.143 m (v²/2μg = 0.102); ζ = 1 gives 0.51/0.27/0.17 and 0.102 m at
   μ 0.5 but 0.038 m at μ 0.8 (0.064). MuJoCo's default contact gives 0.54/0.34/0.28 and
   0.253/0.103/0.062 m, so the default stays (``tyre_stiffness = 0``): the lateral creep of
-  MuJoCo's regularised friction, not a tyre model, still sets the slip (physics audit item 5).
+  MuJoCo's regularised friction, not a tyre model, still sets the slip.
+
+Importing this module does not import ``mujoco`` (the config dataclasses live here); the
+functions that build specs import it.
 """
 
 from __future__ import annotations
 
+import functools
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-ROBOT_XML = MODELS_DIR / "atcr.xml"
+from atcr_mj.world.assets import ROBOT_ASSET, asset, asset_path, read_text
+
+if TYPE_CHECKING:
+    import mujoco
+
+ROBOT_XML = asset(ROBOT_ASSET)
+"""The shipped ``atcr.xml`` (an ``importlib.resources`` traversable; a ``Path`` when the
+package is installed as files). Load specs with :func:`load_robot_spec`."""
 
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 """Wheel order used everywhere (front-left, front-right, rear-left, rear-right)."""
@@ -212,6 +222,15 @@ TYRE_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2.0)
 """d0 = dw: the contact's effective stiffness and damping equal the solref numbers."""
 
 
+@functools.lru_cache(maxsize=1)
+def physics_dt() -> float:
+    """The physics step of the shipped ``atcr.xml`` (``<option timestep>``), read once with
+    :mod:`xml.etree` (no ``mujoco``, no compile)."""
+    opt = ET.fromstring(read_text(ROBOT_ASSET)).find("option")
+    ts = opt.get("timestep") if opt is not None else None
+    return float(ts) if ts is not None else 0.002  # MuJoCo's default timestep
+
+
 def _yaw_quat(yaw: float) -> list[float]:
     return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
 
@@ -228,7 +247,10 @@ def load_robot_spec(cfg: RobotConfig) -> mujoco.MjSpec:
                  "wheel_damping"):
         if not getattr(cfg, name) >= 0:
             raise ValueError(f"{name} must be >= 0, got {getattr(cfg, name)}")
-    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
+    import mujoco
+
+    with asset_path(ROBOT_ASSET) as path:
+        spec = mujoco.MjSpec.from_file(str(path))
     base = spec.body("base")
     scale = cfg.mass / base.mass
     base.mass = cfg.mass

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from atcr_mj.world.couplings import HitchModel
 from atcr_mj.world.floor import FloorConfig, add_floor
 from atcr_mj.world.robot import (
     SENSORS,
@@ -23,16 +24,9 @@ from atcr_mj.world.robot import (
     robot_geometry,
     set_robot_pose,
 )
-from atcr_mj.world.trolleys import (
-    CASTERS,
-    HitchModel,
-    TrolleyConfig,
-    add_trolley_chain,
-    check_n_trolleys,
-    hitch_force,
-)
+from atcr_mj.world.trolleys import CASTERS, TrolleyConfig, add_trolley_chain, check_n_trolleys
 
-__all__ = ["Scene", "SceneInfo", "build_scene", "hitch_force"]
+__all__ = ["Scene", "SceneInfo", "build_scene"]
 
 
 @dataclass(frozen=True)
@@ -67,8 +61,8 @@ class SceneInfo:
     n_trolleys: int
     robot_pose: tuple[float, float, float]
     coupling: str = "none"  # trolley.coupling ("drawbar" | "rope"), "none" without trolleys
-    hitch_sensor_names: tuple[str, ...] = ()  # read by trolleys.hitch_force
-    hitch: HitchModel = HitchModel("none")  # constants of trolleys.hitch_force
+    hitch_sensor_names: tuple[str, ...] = ()  # read by couplings.hitch_force
+    hitch: HitchModel = HitchModel("none")  # constants of couplings.hitch_force
 
     @property
     def track(self) -> float:

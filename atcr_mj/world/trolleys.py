@@ -1,4 +1,4 @@
-"""Luggage-trolley asset (``models/trolley.xml``) and the tow chain.
+"""Luggage-trolley asset (the shipped ``trolley.xml``) and the tow chain.
 
 Rolling resistance (Coulomb). Each caster axle gets ``frictionloss = Crr * N_i * r_c``
 (no viscous damping by default): a rolling wheel of radius ``r_c`` then carries the
@@ -14,7 +14,7 @@ CoM); loaded with 46 kg: 52.7 / 47.3 % of 648 N. The axle torque is fixed at the
 load, so a dynamic load transfer (braking pitch, drawbar pull above the axle) does not
 shift the rolling resistance: the total stays ``Crr W``. Default Crr 0.02: castor makers
 give 1-3 % of the load for rubber / polyurethane treads on hard floors (ISO 2175 /
-EN 12527 rolling tests; physics-audit.md item 2). Measured hitch force on a straight tow
+EN 12527 rolling tests). Measured hitch force on a straight tow
 with 3 trolleys (Crr 0.02): empty 11.80 N at 0.6 and at 1.0 m/s against 3 Crr m g =
 11.77 N; loaded (46 kg each) 38.98 / 38.97 N against 38.85 N (the old viscous model gave
 5.9 + 28.4 v N per trolley).
@@ -29,65 +29,32 @@ Caster friction. ``caster_friction = 0`` (default) gives the casters priority 0,
 floor tiles (1): the tile's friction and condim govern, so a wet patch is wet for trolleys
 too. ``caster_friction > 0`` keeps that tread mu on every tile (priority 2).
 
-Couplings (``coupling``).
-
-- ``drawbar`` (default): an A-frame drawbar, rigid with the trolley in yaw and pinned (ball
-  joint) at the tow point ahead: two 2-site spatial tendons from the pin (robot ``hitch`` or
-  trolley k ``tow_rear``) to ``bar_l`` / ``bar_r`` on trolley k+1 (0.4 m apart at its front
-  face), each a linear spring-damper with ``springlength`` = its rest length, so it pushes
-  as well as pulls. With half-angle ``a`` (``tan a = 0.2 / L``; 33.7 deg for L = 0.3 m) the
-  pin has axial stiffness ``2 k cos^2 a`` and lateral ``2 k sin^2 a``; the legs get
-  ``k = drawbar_stiffness / (2 cos^2 a)`` and ``c = drawbar_damping / (2 cos^2 a)`` so the
-  config keys are the axial values. Hard end stops (tendon limits) at rest length +- 5 cm
-  of leg travel catch a ram. This is a trailer: the only yaw freedom is at the pin, and the
-  trolley's rigid rear wheels, behind the pin, steer it in line (kinematically stable while
-  the pin moves forward, also when the bar is in compression, as long as the rear tyres do
-  not skid sideways). A single tendon spring (free pivots at both ends) is a strut that
-  buckles under compression. Measured with 6 loaded trolleys (46 kg each) braking from
-  1 m/s at 1 m/s^2, with a 20 N zig-zag lateral shove on the trolleys for 0.25 s at the
-  brake onset: the single-spring strut let trolley 1 swing 20-22 deg and hit the robot
-  (650+ contact steps), the A-frame kept every relative yaw below 0.3 deg with no contact
-  and a peak hitch force of 440 N (m a = 396 N; 0.04 deg, 440 N without the shove).
-  Springs are passive forces: no constraint rows, so the drawbar costs what a rope does
-  (3 trolleys: 23-26 us per step against 25-27 us for the old ropes). Defaults 50 kN/m and
-  2000 N*s/m axial are assumptions (a rubber-bushed towing eye; no measurement): the tow
-  stretch is < 1 cm up to 500 N, the stiffest chain mode (about 2 sqrt(k/m) = 100 rad/s on
-  a 20 kg trolley) takes > 30 steps of 2 ms per period, and the damping is critical for an
-  empty trolley (2 sqrt(k m)), 0.55 of critical loaded (a rubber bush alone would give
-  about 0.1 of critical; real chains also lose energy in pins and casters). Started at
-  1 m/s, 6 loaded trolleys settled from 40 N to 1 N std of hitch force in 3.5 s (400 N*s/m:
-  9 N). A fast speed ramp (0.67 m/s^2 with 6 loaded trolleys, about 80 % of the robot's
-  traction) still excites +-100 N oscillations: the robot's tyres, not the drawbar.
-- ``rope``: one 2-site tendon per coupling with ``limited`` range ``[0, L]``: it pulls only
-  when stretched beyond ``L`` (1-3 mm stretch with ``rope_solref``), never pushes; for the
-  snatch-load case. A rope-towed chain overruns a robot that decelerates faster than the
-  trolleys coast down (``Crr g`` = 0.2 m/s^2 at Crr 0.02).
-
-Hitch force. :func:`hitch_force` is the magnitude of the force the chain exerts on the robot
-at its hitch, a pure function of ``sensordata`` rows (sensors ``hitch_sensor_names``:
-tendonpos / tendonvel / tendonlimitfrc of the first coupling), usable on ``mujoco.batch``
-output.
+Tow chain. :func:`add_trolley_chain` places the trolleys behind the robot and couples them
+with :mod:`atcr_mj.world.couplings` (drawbar or rope, and the hitch force on the robot).
+Importing this module does not import ``mujoco``; the functions that build specs import it.
 """
 
 from __future__ import annotations
 
+import functools
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
-from atcr_mj.world.robot import MODELS_DIR
+from atcr_mj.world.assets import TROLLEY_ASSET, asset, asset_path, read_text
+from atcr_mj.world.couplings import COUPLINGS, HitchModel, add_coupling, add_hitch_sensors
 
 if TYPE_CHECKING:
-    from atcr_mj.world.scene import SceneInfo
+    import mujoco
 
-TROLLEY_XML = MODELS_DIR / "trolley.xml"
+TROLLEY_XML = asset(TROLLEY_ASSET)
+"""The shipped ``trolley.xml`` (an ``importlib.resources`` traversable; a ``Path`` when the
+package is installed as files). Load specs with :func:`load_trolley_spec`."""
 CASTERS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 GRAVITY = 9.81
 MAX_TROLLEYS = 10
-COUPLINGS: tuple[str, ...] = ("drawbar", "rope")
-DRAWBAR_STOP = 0.05  # leg travel [m] either side of the rest length before the end stop
 CASTER_PRIORITY_FLOOR = 0  # below the floor tiles (1): the tile's friction governs
 CASTER_PRIORITY_OWN = 2  # above the floor tiles: the caster's own friction governs
 PAYLOAD_BOX = (0.75, 0.50, 0.60)  # luggage box on the deck, full sizes x, y, z [m]
@@ -179,23 +146,14 @@ class TrolleyConfig:
     )
 
 
-@dataclass(frozen=True)
-class HitchModel:
-    """Constants that turn the hitch sensors into a force (see :func:`hitch_force`)."""
-
-    coupling: str  # "drawbar", "rope", or "none" without trolleys
-    leg_rest: float = 0.0  # drawbar leg rest length [m] (rope: rope length L)
-    leg_stiffness: float = 0.0  # per drawbar leg [N/m]
-    leg_damping: float = 0.0  # per drawbar leg [N*s/m]
-    leg_spread: float = 0.0  # distance between the two leg anchors bar_l, bar_r [m]
-
-
 def _payload_inertial(spec: mujoco.MjSpec, payload: float) -> None:
     """Merge the payload box into the frame's explicit inertial (parallel-axis theorem).
 
     The visual box geom is added for any payload (transparent at 0 kg), so models with
     different payloads have the same structure (one batch may mix them).
     """
+    import mujoco
+
     frame = spec.body("frame")
     deck = spec.geom("deck")
     lx, ly, lz = PAYLOAD_BOX
@@ -223,6 +181,8 @@ def static_caster_loads(spec: mujoco.MjSpec) -> dict[str, float]:
     Compiles a copy of ``spec`` and splits the subtree weight between the front-caster and
     rear-wheel contact lines (x of each wheel centre) by moment balance, left = right.
     """
+    import mujoco
+
     model = spec.copy().compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -242,7 +202,10 @@ def load_trolley_spec(cfg: TrolleyConfig) -> mujoco.MjSpec:
     ``cfg.mass`` is the empty total; the frame body gets ``mass - (wheels + forks)`` and its
     inertia is scaled by the same ratio, then ``cfg.payload`` is merged into it.
     """
-    spec = mujoco.MjSpec.from_file(str(TROLLEY_XML))
+    import mujoco
+
+    with asset_path(TROLLEY_ASSET) as path:
+        spec = mujoco.MjSpec.from_file(str(path))
     frame = spec.body("frame")
     parts = sum(float(g.mass) for b in spec.bodies if b.name != "frame" for g in b.geoms)
     frame_mass = cfg.mass - parts
@@ -269,6 +232,54 @@ def load_trolley_spec(cfg: TrolleyConfig) -> mujoco.MjSpec:
     return spec
 
 
+@functools.lru_cache(maxsize=1)
+def trolley_parts_mass() -> float:
+    """Mass [kg] of a trolley's wheels and forks (every geom outside the ``frame`` body) in
+    the shipped ``trolley.xml``; ``TrolleyConfig.mass`` must exceed it + 0.5 kg.
+
+    Read with :mod:`xml.etree` (no ``mujoco``): a geom's ``mass`` is its own attribute, else
+    that of the ``<default>`` class it uses (its ``class``, else the nearest body
+    ``childclass``, else ``main``) or of that class's ancestors, as MJCF inherits it. The
+    sum runs in the spec's order (bodies depth first, geoms in order), as the
+    ``load_trolley_spec`` check does.
+    """
+    root = ET.fromstring(read_text(TROLLEY_ASSET))
+    chains: dict[str, list[ET.Element]] = {}
+
+    def walk(d: ET.Element, parent: list[ET.Element]) -> None:
+        chain = [d, *parent]
+        chains[d.get("class", "main")] = chain
+        for sub in d.findall("default"):
+            walk(sub, chain)
+
+    for d in root.findall("default"):
+        walk(d, [])
+
+    def geom_mass(g: ET.Element, cls: str) -> float:
+        if "mass" in g.attrib:
+            return float(g.get("mass"))
+        for d in chains.get(g.get("class", cls), []):
+            dg = d.find("geom")
+            if dg is not None and "mass" in dg.attrib:
+                return float(dg.get("mass"))
+        raise ValueError(f"trolley.xml: geom {g.get('name', '?')} has no explicit mass")
+
+    total = 0.0
+
+    def bodies(parent: ET.Element, cls: str) -> None:
+        nonlocal total
+        for b in parent.findall("body"):
+            c = b.get("childclass", cls)
+            if b.get("name") != "frame":
+                for g in b.findall("geom"):
+                    total += geom_mass(g, c)
+            bodies(b, c)
+
+    for wb in root.findall("worldbody"):
+        bodies(wb, "main")
+    return total
+
+
 def check_n_trolleys(n: int) -> None:
     """Raise ``ValueError`` unless ``0 <= n <= 10``."""
     if isinstance(n, bool) or int(n) != n or not 0 <= n <= MAX_TROLLEYS:
@@ -284,23 +295,6 @@ class ChainLayout:
     rest_lengths: tuple[float, ...]  # per tendon: rope length L or drawbar leg rest length
     hitch_sensors: tuple[str, ...]
     hitch: HitchModel
-
-
-def _drawbar_leg(spec, cfg, name, pin, anchor, rest, k, c):
-    t = spec.add_tendon(
-        name=name,
-        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-        range=[rest - DRAWBAR_STOP, rest + DRAWBAR_STOP],
-        solref_limit=list(cfg.rope_solref),
-        stiffness=[k, 0.0, 0.0],
-        damping=[c, 0.0, 0.0],
-        springlength=[rest, rest],
-        width=0.008,
-        rgba=[0.6, 0.6, 0.65, 1.0],
-    )
-    t.wrap_site(pin)
-    t.wrap_site(anchor)
-    return t
 
 
 def add_trolley_chain(
@@ -341,104 +335,13 @@ def add_trolley_chain(
         prefix = f"trolley{k}_"
         spec.attach(child, prefix=prefix, frame=frame)
         bodies.append(prefix + "frame")
-        base = "hitch" if k == 1 else f"{'bar' if drawbar else 'rope'}_{k - 1}_{k}"
-        if drawbar:
-            spread = float(np.linalg.norm(pl - pr))
-            half = spread / 2
-            rest = float(np.hypot(length, half))
-            cos2 = (length / rest) ** 2
-            k_leg = cfg.drawbar_stiffness / (2 * cos2)
-            c_leg = cfg.drawbar_damping / (2 * cos2)
-            names = (f"{base}_bar_l", f"{base}_bar_r") if k == 1 else (f"{base}_l", f"{base}_r")
-            for name, side in zip(names, "lr", strict=True):
-                _drawbar_leg(spec, cfg, name, prev_site, f"{prefix}bar_{side}", rest, k_leg,
-                             c_leg)
-                tendons.append(name)
-                rests.append(rest)
-            if k == 1:
-                hitch = HitchModel("drawbar", rest, k_leg, c_leg, spread)
-        else:
-            name = "hitch_rope" if k == 1 else base
-            t = spec.add_tendon(
-                name=name,
-                limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                range=[0.0, length],
-                solref_limit=list(cfg.rope_solref),
-                width=0.006,
-                rgba=[0.9, 0.8, 0.1, 1.0],
-            )
-            t.wrap_site(prev_site)
-            t.wrap_site(prefix + "tow_front")
-            tendons.append(name)
-            rests.append(length)
-            if k == 1:
-                hitch = HitchModel("rope", length)
+        names, lengths, model = add_coupling(spec, cfg, k, prev_site, prefix, length,
+                                             float(np.linalg.norm(pl - pr)))
+        tendons += names
+        rests += lengths
+        if k == 1:
+            hitch = model
         s = centre + rx
         prev_site, length = prefix + "tow_rear", cfg.tether_length
-    sensors = _add_hitch_sensors(spec, tendons[:2] if drawbar else tendons[:1])
+    sensors = add_hitch_sensors(spec, tendons[:2] if drawbar else tendons[:1])
     return ChainLayout(tuple(bodies), tuple(tendons), tuple(rests), sensors, hitch)
-
-
-SENSOR_KINDS = (
-    ("pos", mujoco.mjtSensor.mjSENS_TENDONPOS),
-    ("vel", mujoco.mjtSensor.mjSENS_TENDONVEL),
-    ("lim", mujoco.mjtSensor.mjSENS_TENDONLIMITFRC),
-)
-
-
-def _add_hitch_sensors(spec: mujoco.MjSpec, tendons: list[str]) -> tuple[str, ...]:
-    """tendonpos, tendonvel, tendonlimitfrc per hitch tendon; names ``{tendon}_{kind}``."""
-    names = []
-    for t in tendons:
-        for kind, typ in SENSOR_KINDS:
-            name = f"{t}_{kind}"
-            spec.add_sensor(name=name, type=typ, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t)
-            names.append(name)
-    return tuple(names)
-
-
-def coupling_tension(
-    length: np.ndarray, velocity: np.ndarray, limit_force: np.ndarray, hitch: HitchModel
-) -> np.ndarray:
-    """Tension [N] of a coupling tendon (> 0 pulls the ends together, < 0 pushes apart).
-
-    Drawbar leg: spring ``k (L - L0)`` + damper ``c dL/dt`` + end-stop force (MuJoCo's
-    ``tendonlimitfrc`` is >= 0 on either stop: it pulls beyond the upper stop and pushes
-    below the lower one). Rope: the limit force (the rope has no spring).
-    """
-    if hitch.coupling == "rope":
-        return np.asarray(limit_force, dtype=float)
-    side = np.where(length > hitch.leg_rest, 1.0, -1.0)
-    return (hitch.leg_stiffness * (length - hitch.leg_rest) + hitch.leg_damping * velocity
-            + side * limit_force)
-
-
-def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
-    """Magnitude [N] of the force the chain exerts on the robot at the hitch, per row.
-
-    ``sensordata`` is ``(N, nsensordata)`` (a single ``(nsensordata,)`` row is accepted and
-    gives shape ``(1,)``). Only the sensors ``info.hitch_sensor_names`` are read. Rope: the
-    rope's limit force. Drawbar: the two legs' tensions ``T_l, T_r`` act along the legs,
-    whose angle ``g`` at the pin follows from the triangle (``L_l``, ``L_r``, anchor spread
-    ``s``): ``cos g = (L_l^2 + L_r^2 - s^2) / (2 L_l L_r)``, ``|F|^2 = T_l^2 + T_r^2 +
-    2 T_l T_r cos g``. Zeros without trolleys.
-    """
-    sd = np.atleast_2d(np.asarray(sensordata, dtype=float))
-    hitch = info.hitch
-    if hitch.coupling == "none":
-        return np.zeros(sd.shape[0])
-
-    def col(name: str) -> np.ndarray:
-        return sd[:, info.sensor_adr[name]]
-
-    names = info.hitch_sensor_names
-    legs = [names[i : i + 3] for i in range(0, len(names), 3)]
-    tension, length = [], []
-    for pos, vel, lim in legs:
-        length.append(col(pos))
-        tension.append(coupling_tension(col(pos), col(vel), col(lim), hitch))
-    if hitch.coupling == "rope":
-        return np.abs(tension[0])
-    (t1, t2), (l1, l2) = tension, length
-    cos_g = np.clip((l1**2 + l2**2 - hitch.leg_spread**2) / (2 * l1 * l2), -1.0, 1.0)
-    return np.sqrt(np.maximum(t1**2 + t2**2 + 2 * t1 * t2 * cos_g, 0.0))

@@ -1,17 +1,30 @@
-"""The Ray backend of :mod:`atcr_mj.sweep` (optional extra: ``pip install 'atcr-mj[ray]'``).
+"""The Ray backend of the sweep (optional extra: ``pip install 'atcr-mj[ray]'``).
 
-Each chunk of rows is one Ray task running :func:`atcr_mj.sweep.run_chunk` with one MuJoCo
-thread; the driver streams finished chunks back (``ray.wait``) to the sweep's ``finished``
-callback, which appends them to ``rows.jsonl``. Workers must be able to import ``atcr_mj``
-(automatic on a local cluster; on a remote one install the package on every node).
+    started = connect(workers=8)             # or connect(8, address="ray://head:10001")
+    for chunk, metrics in run_chunks(make_chunks(rows, 4)):
+        ...                                  # in completion order
+    if started:
+        shutdown()
+
+Each chunk of rows is one Ray task running :func:`atcr_mj.sweep.batch.run_chunk` with one
+MuJoCo thread; finished chunks stream back (``ray.wait``) to the driver, which appends them
+to ``rows.jsonl``. Workers must be able to import ``atcr_mj`` (automatic on a local cluster;
+on a remote one install the package on every node). Ray is imported only when used.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import sys
-from collections.abc import Callable
+from collections.abc import Iterator
 
-from .errors import ConfigError
+from ..errors import ConfigError
+from .plan import Row
+
+
+def available() -> bool:
+    """Whether Ray is installed."""
+    return importlib.util.find_spec("ray") is not None
 
 
 def connect(workers: int, address: str | None = None) -> bool:
@@ -34,22 +47,23 @@ def connect(workers: int, address: str | None = None) -> bool:
 
 
 def shutdown() -> None:
+    """Stop the Ray that :func:`connect` started."""
     import ray
 
     ray.shutdown()
 
 
 def _task(cfgs: list) -> list[dict]:
-    from atcr_mj.sweep import run_chunk
+    from atcr_mj.sweep.batch import run_chunk
 
     return run_chunk(cfgs, nthread=1)
 
 
-def run_chunks(chunks: list[list], finished: Callable[[list, list[dict]], None]) -> None:
-    """Run ``chunks`` (lists of :class:`~atcr_mj.sweep.Row`) as Ray tasks (Ray must be
-    connected); call ``finished(chunk, metrics)`` in the driver as each one completes.
+def run_chunks(chunks: list[list[Row]]) -> Iterator[tuple[list[Row], list[dict]]]:
+    """Run ``chunks`` as Ray tasks (Ray must be connected), yielding ``(chunk, metrics)`` in
+    the driver as each one completes (a :data:`~atcr_mj.sweep.plan.RunChunks`).
 
-    A task lost to the cluster (worker crash, after one retry) is not recorded, so a re-run
+    A task lost to the cluster (worker crash, after one retry) is not yielded, so a re-run
     of the sweep retries it.
     """
     import ray
@@ -66,4 +80,4 @@ def run_chunks(chunks: list[list], finished: Callable[[list, list[dict]], None])
                 sys.stderr.write(f"atcr-mj: warning: Ray lost a chunk of {len(ch)} runs "
                                  f"({type(exc).__name__}); re-run the sweep to retry\n")
                 continue
-            finished(ch, metrics)
+            yield ch, metrics

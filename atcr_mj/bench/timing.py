@@ -1,0 +1,113 @@
+"""The timing harness: every measurement ``repeats`` times, interleaved; medians and ratios."""
+
+from __future__ import annotations
+
+import os
+import statistics
+
+from .common import (
+    DEFAULTS,
+    MU_RANGE,
+    SCENARIO,
+    compile_scenes,
+    configs,
+    cpu_count,
+    substeps,
+    ticks,
+)
+from .loops import bare_batch, bare_mj_step, harness
+from .naive import naive_loop
+from .rendering import render_fps
+
+
+def _median(xs: list[float]) -> float:
+    return float(statistics.median(xs))
+
+
+def _ratios(s: dict[str, float]) -> dict[str, float]:
+    """The four headline ratios from one set of timings (medians or best)."""
+    return {
+        "closed_loop_over_bare": s["closed_loop"] / s["bare_batch"],
+        "naive_over_closed_loop": s["naive_loop"] / s["closed_loop"],
+        "thread_speedup": s["bare_batch_1thread"] / s["bare_batch"],
+        "single_run_overhead": s["single_run_harness"] / s["single_run_bare"],
+    }
+
+
+def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"],
+              repeats: int = DEFAULTS["repeats"], nthread: int = 0, render: bool = True,
+              render_frames: int = 90, closed_loop_threads: bool = True,
+              log=None) -> dict:
+    """Run every measurement ``repeats`` times; return ``{"ratios", "timings", "config",
+    "render"}`` (see :mod:`atcr_mj.bench`). ``log`` gets one line per measurement."""
+    import mujoco
+
+    if nsim < 1 or seconds <= 0 or repeats < 1:
+        raise ValueError("nsim and repeats must be >= 1 and seconds > 0")
+    say = log or (lambda _msg: None)
+    many, one = configs(nsim, seconds), configs(1, seconds, engine="mujoco")
+    n_all = nthread if nthread > 0 else cpu_count()
+    tasks = {
+        "bare_batch": lambda: bare_batch(many, nthread),
+        "closed_loop": lambda: harness(many, "batch", nthread),
+        "naive_loop": lambda: naive_loop(many),
+        "bare_batch_1thread": lambda: bare_batch(many, 1),
+        "single_run_harness": lambda: harness(one, "data"),
+        "single_run_bare": lambda: bare_mj_step(one[0]),
+    }
+    if closed_loop_threads:
+        tasks["closed_loop_1thread"] = lambda: harness(many, "batch", 1)
+    # warm-up: imports, calibration file, first compile; not recorded
+    short = configs(min(nsim, 2), 0.05)
+    bare_batch(short, nthread), harness(short), naive_loop(short)
+    harness(short[:1], "data"), bare_mj_step(short[0])
+    runs: dict[str, list[dict[str, float]]] = {k: [] for k in tasks}
+    for r in range(repeats):
+        for name, fn in tasks.items():
+            res = fn()
+            runs[name].append(res)
+            say(f"rep {r + 1}/{repeats} {name:<20} loop {res['loop']:7.3f} s  "
+                f"cpu {res['loop_cpu']:7.3f} s  setup {res['setup']:6.3f} s")
+    timings = {}
+    for name, rs in runs.items():
+        loops, setups, cpus = ([x[k] for x in rs] for k in ("loop", "setup", "loop_cpu"))
+        timings[name] = {"loop_s": loops, "setup_s": setups, "loop_cpu_s": cpus,
+                         "median_loop_s": _median(loops), "median_setup_s": _median(setups),
+                         "median_loop_cpu_s": _median(cpus), "min_loop_s": min(loops)}
+        if "diverged" in rs[0]:
+            timings[name]["diverged"] = int(rs[-1]["diverged"])
+    med = {k: v["median_loop_s"] for k, v in timings.items()}
+    cpu = {k: v["median_loop_cpu_s"] for k, v in timings.items()}
+    ratios = _ratios(med)
+    if closed_loop_threads:
+        ratios["closed_loop_thread_speedup"] = med["closed_loop_1thread"] / med["closed_loop"]
+    best_ratios = _ratios({k: v["min_loop_s"] for k, v in timings.items()})
+    # the same comparisons in CPU seconds (work, insensitive to other processes); the
+    # closed loop's own work is its 1-thread run when measured (no thread-pool spinning)
+    cl = "closed_loop_1thread" if closed_loop_threads else "closed_loop"
+    cpu_ratios = {
+        "closed_loop_over_bare": cpu[cl] / cpu["bare_batch_1thread"],
+        "naive_over_closed_loop": cpu["naive_loop"] / cpu[cl],
+        "single_run_overhead": cpu["single_run_harness"] / cpu["single_run_bare"],
+        "harness_python_ms_per_tick": 1e3 * (cpu[cl] - cpu["bare_batch_1thread"])
+        / ticks(many[0]),
+        "single_run_python_ms_per_tick": 1e3 * (cpu["single_run_harness"]
+                                                - cpu["single_run_bare"]) / ticks(one[0]),
+    }
+    nstep = substeps(many[0], compile_scenes(many[:1])[0].model)
+    steps = nsim * ticks(many[0]) * nstep
+    return {
+        "ratios": ratios,
+        "best_ratios": best_ratios,
+        "cpu_ratios": cpu_ratios,
+        "timings": timings,
+        "throughput": {k: steps / med[k] for k in ("bare_batch", "closed_loop", "naive_loop",
+                                                    "bare_batch_1thread")},
+        "render": render_fps(render_frames) if render else {"available": False,
+                                                              "reason": "not measured"},
+        "config": {"scenario": SCENARIO, "nsim": nsim, "seconds": seconds, "repeats": repeats,
+                   "nthread": nthread, "threads_used": n_all, "cpu_count": os.cpu_count(),
+                   "cpus_available": cpu_count(), "mujoco": mujoco.__version__,
+                   "floor_mu": list(MU_RANGE), "substeps": nstep, "ticks": ticks(many[0]),
+                   "physics_steps": steps},
+    }

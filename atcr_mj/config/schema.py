@@ -1,0 +1,195 @@
+"""The scenario configuration tree: typed dataclasses, one per section, and introspection.
+
+>>> from atcr_mj.config import ScenarioConfig, leaves
+>>> cfg = ScenarioConfig()                 # the paper's kinematic defaults
+>>> cfg.funnel.rho_inf
+(0.01, 0.01, 0.05)
+>>> [k for k, *_ in leaves(cfg)][:3]
+['name', 'description', 'engine']
+
+A scenario is one :class:`ScenarioConfig` tree. Every leaf is a dataclass field with a type
+annotation (``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]`` or
+``list[list[float]]``) and a ``metadata["help"]`` string; physical parameters name their
+source or say "assumption". Each section checks its own ranges in ``check(prefix)``, run at
+construction; :func:`atcr_mj.config.validate` runs them again after ``--set`` overrides and
+adds the checks that span sections.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..checks import choice, nonneg, positive, rows
+from ..control.asmdob import ASMDOBConfig
+from ..control.baselines import PIDConfig, SMCConfig
+from ..control.disturbance import DisturbanceConfig
+from ..control.eso import ESOConfig
+from ..control.funnel import FunnelConfig
+from ..control.mapper import MapperConfig
+from ..control.ppc import PPCConfig
+from ..errors import ConfigError
+from ..jsonsafe import plain
+from ..sensing import SensingConfig
+from ..world.floor import FloorConfig
+from ..world.robot import RobotConfig
+from ..world.trolleys import TrolleyConfig
+from .video import VideoConfig
+
+ENGINES = ("kinematic", "mujoco", "batch")
+CONTROLLERS = ("ppc", "smc", "pid")
+OBSERVERS = ("asmdob", "eso", "none")
+REFERENCES = ("circle", "lemniscate", "waypoints")
+DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2, "batch": 1e-2}
+
+
+@dataclass
+class InitialConfig:
+    x: float = field(default=1.3, metadata={"help": "initial x (m)"})
+    y: float = field(default=1.2, metadata={"help": "initial y (m)"})
+    theta: float = field(
+        default=math.nan,
+        metadata={"help": "initial heading (rad); nan = aligned with the first command phi(0)"},
+    )
+
+
+@dataclass
+class ReferenceConfig:
+    kind: str = field(default="circle", metadata={"help": "circle | lemniscate | waypoints"})
+    radius: float = field(default=1.0, metadata={"help": "circle radius (m)"})
+    speed: float = field(default=1.0, metadata={"help": "path speed (m/s)"})
+    center: tuple[float, float] = field(default=(0.0, 0.0), metadata={"help": "centre (m)"})
+    phase: float = field(default=0.0, metadata={"help": "phase at t = 0 (rad)"})
+    size: float = field(default=2.0, metadata={"help": "lemniscate half-width a (m)"})
+    waypoints: list[list[float]] = field(
+        default_factory=list, metadata={"help": "waypoint path: [[x, y], ...] (m)"}
+    )
+    ramp: float = field(
+        default=0.0, metadata={"help": "circle/lemniscate: seconds to ramp up from rest (0 = none)"}
+    )
+    accel: float = field(default=0.5, metadata={"help": "waypoint speed profile accel (m/s^2)"})
+    lat_accel: float = field(
+        default=0.0, metadata={"help": "waypoint lateral accel limit in curves (0 = none)"}
+    )
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "reference.") -> None:
+        choice(prefix + "kind", self.kind, REFERENCES)
+        positive(prefix + "speed", self.speed, " m/s")
+        nonneg(prefix + "ramp", self.ramp, " s")
+        if self.kind == "circle":
+            positive(prefix + "radius", self.radius, " m")
+        elif self.kind == "lemniscate":
+            positive(prefix + "size", self.size, " m")
+        else:
+            rows(prefix + "waypoints", self.waypoints, 2, "[x, y]")
+            if len(self.waypoints) < 2:
+                raise ConfigError(prefix + "waypoints", "needs at least two [x, y] points, "
+                                  f"got {len(self.waypoints)}")
+            positive(prefix + "accel", self.accel, " m/s^2")
+            nonneg(prefix + "lat_accel", self.lat_accel, " m/s^2 (0 = no limit)")
+
+
+@dataclass
+class LimitsConfig:
+    """Input saturation of the kinematic engine (the physics engine uses the mapper's)."""
+
+    v_max: float = field(default=math.inf, metadata={"help": "|v| limit (m/s), inf = none"})
+    w_max: float = field(default=math.inf, metadata={"help": "|omega| limit (rad/s), inf = none"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "limits.") -> None:
+        for ax in ("v_max", "w_max"):
+            if not getattr(self, ax) > 0:
+                raise ConfigError(prefix + ax, f"must be > 0 (inf = no limit), got "
+                                  f"{getattr(self, ax)}")
+
+
+@dataclass
+class ScenarioConfig:
+    name: str = field(default="custom", metadata={"help": "scenario name"})
+    description: str = field(default="", metadata={"help": "one-line description"})
+    engine: str = field(default="kinematic", metadata={"help": "kinematic | mujoco | batch"})
+    controller: str = field(default="ppc", metadata={"help": "ppc | smc | pid"})
+    observer: str = field(default="asmdob", metadata={"help": "asmdob | eso | none"})
+    duration: float = field(default=10.0, metadata={"help": "simulated time (s)"})
+    seed: int = field(default=0, metadata={"help": "seed of all noise"})
+    control_dt: float = field(
+        default=0.0, metadata={"help": "control period (s); 0 = engine default (1 ms / 10 ms)"}
+    )
+    plant_dt: float = field(default=2.5e-4, metadata={"help": "kinematic RK4 step (s)"})
+    steady_from: float = field(default=5.0, metadata={"help": "steady-state window start (s)"})
+    settle_tol: float = field(default=0.05, metadata={"help": "estimation settle tolerance"})
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    funnel: FunnelConfig = field(default_factory=FunnelConfig)
+    ppc: PPCConfig = field(default_factory=PPCConfig)
+    smc: SMCConfig = field(default_factory=SMCConfig)
+    pid: PIDConfig = field(default_factory=PIDConfig)
+    asmdob: ASMDOBConfig = field(default_factory=ASMDOBConfig)
+    eso: ESOConfig = field(default_factory=ESOConfig)
+    # physics (``--engine mujoco``)
+    trolleys: int = field(default=0, metadata={"help": "number of towed trolleys, 0..10"})
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    trolley: TrolleyConfig = field(default_factory=TrolleyConfig)
+    floor: FloorConfig = field(default_factory=FloorConfig)
+    mapper: MapperConfig = field(default_factory=MapperConfig)
+    video: VideoConfig = field(default_factory=VideoConfig)
+    # the kinematic default is the paper's perfect state; physics scenarios are realistic
+    sensing: SensingConfig = field(default_factory=lambda: SensingConfig(mode="perfect"))
+
+    @property
+    def h(self) -> float:
+        """The resolved control period."""
+        return self.control_dt if self.control_dt > 0 else DEFAULT_CONTROL_DT[self.engine]
+
+
+# ----------------------------------------------------------------------------- introspection
+
+
+def leaves(obj: Any, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field, Any]]:
+    """All leaves as ``(dotted_key, annotation, field, value)``."""
+    out = []
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        val = getattr(obj, f.name)
+        key = prefix + f.name
+        if dataclasses.is_dataclass(val):
+            out.extend(leaves(val, key + "."))
+        else:
+            out.append((key, hints[f.name], f, val))
+    return out
+
+
+def type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin in (tuple,):
+        args = typing.get_args(tp)
+        return f"{len(args)} floats" if Ellipsis not in args else "floats"
+    if origin in (list,):
+        return "list of lists (JSON)"
+    return getattr(tp, "__name__", str(tp))
+
+
+def help_config(cfg: ScenarioConfig) -> str:
+    table = [(k, type_name(tp), json.dumps(plain(v)), f.metadata.get("help", ""))
+            for k, tp, f, v in leaves(cfg)]
+    w = [max(len(r[i]) for r in table) for i in range(3)]
+    lines = [f"{'key':<{w[0]}}  {'type':<{w[1]}}  {'default':<{w[2]}}  meaning"]
+    lines += [f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in table]
+    return "\n".join(lines)
+
+
+def to_dict(cfg: Any) -> dict:
+    """JSON-safe nested dict of a config (inf and nan as strings)."""
+    return plain(dataclasses.asdict(cfg))

@@ -1,0 +1,182 @@
+"""Validation of a whole scenario: every section's own ``check``, then what spans sections.
+
+>>> from atcr_mj import scenarios
+>>> from atcr_mj.config import validate, apply_override
+>>> cfg = scenarios.get("paper_circle")
+>>> apply_override(cfg, "initial.x", "3")
+>>> validate(cfg)
+Traceback (most recent call last):
+...
+atcr_mj.errors.ConfigError: initial.x: starts outside the funnel by 0.5 m: ...
+
+Each section (``ppc``, ``asmdob``, ``funnel``, ``sensing``, …) checks its own ranges in the
+dataclass that holds them (``check(prefix)``, also run at construction). This module adds
+the checks that need more than one section: the control period against the physics step
+(``control_dt``), the ASMDOB's explicit-Euler bound ``c1 h < 2``, the start inside the
+funnel, sensing against the engine, and the chain against the trolley's parts. Nothing is
+compiled or simulated: the physics step is read from the shipped robot MJCF.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..checks import choice, friction, nonneg, positive, rows
+from ..errors import ConfigError
+from ..world.robot import physics_dt
+from ..world.trolleys import trolley_parts_mass
+from .schema import CONTROLLERS, ENGINES, OBSERVERS, ScenarioConfig, leaves
+
+# Leaves that may hold these non-finite values (everything else must be a finite number).
+_INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
+_NAN_OK = ("initial.theta",)
+_SECTIONS = ("video", "funnel", "ppc", "asmdob", "eso", "pid", "smc", "reference",
+             "disturbance", "limits", "sensing")
+
+
+def _flat(v: Any) -> list:
+    if isinstance(v, (list, tuple)):
+        return [x for item in v for x in _flat(item)]
+    return [v]
+
+
+def _finite(cfg: ScenarioConfig) -> None:
+    """No NaN or infinity where a number is needed (``--set floor.mu=nan`` and the like)."""
+    for key, _, _, val in leaves(cfg):
+        for x in _flat(val):
+            if not isinstance(x, float) or math.isfinite(x):
+                continue
+            if math.isnan(x) and key not in _NAN_OK:
+                raise ConfigError(key, "must be a finite number, got nan")
+            if math.isinf(x) and key not in _INF_OK:
+                raise ConfigError(key, f"must be a finite number, got {x}")
+
+
+def _check_steps(cfg: ScenarioConfig) -> None:
+    if cfg.control_dt < 0:
+        raise ConfigError("control_dt", f"must be > 0 (or 0 for the engine default), got "
+                          f"{cfg.control_dt}")
+    positive("plant_dt", cfg.plant_dt, " s")
+    h = cfg.h
+    if cfg.engine == "kinematic":
+        step, name = cfg.plant_dt, "plant_dt"
+    else:
+        step, name = physics_dt(), "the physics step (models/atcr.xml)"
+    ratio = h / step
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError("control_dt", f"must be a whole multiple of {name} = {step:g} s "
+                          f"(e.g. {step * max(1, round(ratio)):g}), got {h:g}")
+    if int(round(cfg.duration / h)) < 1:
+        raise ConfigError("duration", f"must be at least one control period ({h:g} s), got "
+                          f"{cfg.duration}")
+    if cfg.asmdob.c1 * h >= 2:
+        raise ConfigError("asmdob.c1", f"explicit Euler needs c1*h < 2: c1 < {2 / h:g} at "
+                          f"control_dt={h}, got {cfg.asmdob.c1}")
+
+
+def _check_world(cfg: ScenarioConfig) -> None:
+    """World parameters (checked for every engine: a kinematic config may be switched)."""
+    from ..world.couplings import COUPLINGS
+    from ..world.floor import check_patches
+    from ..world.trolleys import MAX_TROLLEYS
+
+    n = cfg.trolleys
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= MAX_TROLLEYS:
+        raise ConfigError("trolleys", f"must be an integer in [0, {MAX_TROLLEYS}], got {n}")
+    fl = cfg.floor
+    friction("floor.mu", fl.mu)
+    friction("floor.mu_step_value", fl.mu_step_value)
+    positive("floor.size", fl.size, " m")
+    rows("floor.patches", fl.patches, 5, "[x0, y0, x1, y1, mu]")
+    for i, patch in enumerate(fl.patches):
+        if not patch[4] >= 0:
+            raise ConfigError("floor.patches", f"patch {i}: mu must be >= 0 (a friction "
+                              f"coefficient), got {patch[4]}")
+    try:
+        check_patches(fl.patches, fl.size)
+    except ValueError as exc:
+        raise ConfigError("floor.patches", str(exc)) from None
+    ro = cfg.robot
+    friction("robot.wheel_friction", ro.wheel_friction)
+    for name, unit in (("mass", " kg"), ("speed_kp", " N*m*s/rad"), ("speed_ki", " N*m/rad"),
+                       ("gear_ratio", ""), ("wheel_torque_limit", " N*m"),
+                       ("wheel_speed_limit", " rad/s")):
+        positive(f"robot.{name}", getattr(ro, name), unit)
+    for name, unit in (("wheel_damping", " N*m*s/rad"), ("rotor_inertia", " kg*m^2"),
+                       ("gearbox_inertia", " kg*m^2"), ("tyre_stiffness", " N/m (0 = off)"),
+                       ("tyre_damping", " N*s/m")):
+        nonneg(f"robot.{name}", getattr(ro, name), unit)
+    tr = cfg.trolley
+    friction("trolley.caster_friction", tr.caster_friction)
+    for name in ("rolling_resistance", "caster_damping", "swivel_damping"):
+        nonneg(f"trolley.{name}", getattr(tr, name))
+    nonneg("trolley.payload", tr.payload, " kg")
+    choice("trolley.coupling", tr.coupling, COUPLINGS)
+    positive("trolley.drawbar_stiffness", tr.drawbar_stiffness, " N/m")
+    nonneg("trolley.drawbar_damping", tr.drawbar_damping, " N*s/m")
+    for name in ("tether_length", "hitch_length"):
+        positive(f"trolley.{name}", getattr(tr, name), " m")
+    if len(tr.rope_solref) != 2:
+        raise ConfigError("trolley.rope_solref", "must be 2 numbers [timeconst, dampratio], "
+                          f"got {list(tr.rope_solref)}")
+    if n > 0:
+        least = trolley_parts_mass() + 0.5
+        if not tr.mass > least:
+            raise ConfigError("trolley.mass", f"must be > {least:g} kg (wheels and forks + "
+                              f"0.5 kg frame), got {tr.mass}")
+    mp = cfg.mapper
+    nonneg("mapper.track_factor", mp.track_factor, " (0 = from the calibration)")
+    positive("mapper.wheel_accel_max", mp.wheel_accel_max, " rad/s^2")
+    nonneg("mapper.wheel_speed_max", mp.wheel_speed_max, " rad/s (0 = the robot's limit)")
+    friction("mapper.mu", mp.mu)
+
+
+def _check_initial(cfg: ScenarioConfig) -> None:
+    """``e(0) = q(0) − q_d(0)`` must start inside the funnel on x and y (``|e_i| < ε_i ρ_i0``).
+
+    The heading is not checked: its error is taken against the controller's first command
+    ``φ(0)``, not the path direction, and ``initial.theta = nan`` aligns it exactly.
+    """
+    from ..factory import make_reference
+
+    try:
+        p = make_reference(cfg).sample(0.0).p
+    except ValueError as exc:
+        raise ConfigError("reference.waypoints", str(exc)) from None
+    f = cfg.funnel
+    for i, ax in enumerate("xy"):
+        pd = float(np.asarray(p).reshape(-1, 2)[0, i])
+        e = getattr(cfg.initial, ax) - pd
+        bound = f.eps[i] * f.rho0[i]
+        if not abs(e) < bound:
+            raise ConfigError(
+                f"initial.{ax}",
+                f"starts outside the funnel by {abs(e) - bound:.4g} m: |e_{ax}(0)| = "
+                f"{abs(e):.4g} >= eps*rho0 = {bound:.4g} (reference {ax}_d(0) = {pd:.4g}); "
+                f"allowed: {ax} in ({pd - bound:.4g}, {pd + bound:.4g}), or widen funnel.rho0")
+
+
+def validate(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Check ranges; raise :class:`ConfigError` naming the field and the allowed values."""
+    choice("engine", cfg.engine, ENGINES)
+    choice("controller", cfg.controller, CONTROLLERS)
+    choice("observer", cfg.observer, OBSERVERS)
+    if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
+        raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
+    _finite(cfg)
+    positive("duration", cfg.duration, " s")
+    for name in _SECTIONS:
+        getattr(cfg, name).check(name + ".")
+    _check_steps(cfg)
+    if not cfg.steady_from >= 0:
+        raise ConfigError("steady_from", f"must be >= 0 s, got {cfg.steady_from}")
+    positive("settle_tol", cfg.settle_tol)
+    _check_world(cfg)
+    if cfg.engine == "kinematic" and cfg.sensing.mode != "perfect":
+        raise ConfigError("sensing.mode", f"{cfg.sensing.mode!r} needs a physics engine "
+                          "(mujoco, batch); allowed with the kinematic engine: perfect")
+    _check_initial(cfg)
+    return cfg

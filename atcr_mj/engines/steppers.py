@@ -1,0 +1,135 @@
+"""The two ways the physics plant steps ``N`` MuJoCo simulations, with one interface.
+
+>>> from atcr_mj.engines.steppers import BatchStepper          # doctest: +SKIP
+>>> st = BatchStepper(scenes, base_body=scenes[0].info.base_body_id, nthread=2)
+>>> st.set_ctrl(ids, act, ctrl); st.step(ids, nstep=5); state = st.read()
+
+* :class:`DataStepper` — one ``MjData`` per simulation and ``mj_step`` (``--engine mujoco``;
+  ``N = 1`` for a single run, or the "naive loop" of the benchmark);
+* :class:`BatchStepper` — ``mujoco.batch.Batch`` with ``set_models``, stepping all
+  simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
+  bit-identical to an ``mj_step`` loop, so both give the same trace.
+
+``read()`` returns ``(N, …)`` copies of ``sensordata, qpos, qvel, actuator_force``, the base
+body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+Array = np.ndarray
+
+
+class DataStepper:
+    """``N`` independent ``MjData``, stepped one after the other with ``mj_step``."""
+
+    def __init__(self, scenes, base_body: int) -> None:
+        self.models = [s.model for s in scenes]
+        self.datas = [s.make_data() for s in scenes]
+        self.base = base_body
+
+    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+        for i, c in zip(ids, ctrl, strict=True):
+            self.datas[i].ctrl[act] = c
+
+    def step(self, ids: Array, nstep: int) -> dict[int, str]:
+        errors = {}
+        for i in ids:
+            try:
+                mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
+            except mujoco.FatalError as exc:  # pragma: no cover - depends on MuJoCo
+                errors[int(i)] = str(exc)
+        return errors
+
+    def read(self) -> dict[str, Array]:
+        d, b = self.datas, self.base
+        if not hasattr(self, "_shapes"):
+            x = d[0]
+            self._shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
+                            "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
+                            "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
+                            "warnings": x.warning.number.shape,
+                            "warning_info": x.warning.lastinfo.shape, "time": ()}
+        out = {k: np.empty((len(d),) + v) for k, v in self._shapes.items()}  # callers keep them
+        for i, x in enumerate(d):
+            out["sensordata"][i] = x.sensordata
+            out["qpos"][i] = x.qpos
+            out["qvel"][i] = x.qvel
+            out["actuator_force"][i] = x.actuator_force
+            out["base_xpos"][i] = x.xpos[b]
+            out["base_xmat"][i] = x.xmat[b]
+            out["xpos"][i] = x.xpos
+            out["warnings"][i] = x.warning.number
+            out["warning_info"][i] = x.warning.lastinfo
+            out["time"][i] = x.time
+        return out
+
+    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
+        self.models[i].geom_friction[geoms, 0] = mu
+
+    def act(self, cols: Array) -> Array:
+        return np.array([d.act[cols] for d in self.datas])
+
+    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
+        for i, a in zip(ids, act, strict=True):
+            self.datas[i].act[cols] = a
+
+
+class BatchStepper:
+    """All simulations in one ``mujoco.batch.Batch`` (one compiled model each)."""
+
+    FIELDS = ("sensordata", "qpos", "qvel", "actuator_force", "xpos", "xmat", "time", "ctrl",
+              "act")
+
+    def __init__(self, scenes, base_body: int, nthread: int = 0) -> None:
+        import mujoco.batch
+
+        self.models = [s.model for s in scenes]
+        self.batch = mujoco.batch.Batch(self.models[0], len(scenes), nthread=nthread)
+        self.batch.set_models(self.models)
+        # bind before stepping: a derived field bound later reads zero until the next call
+        self.f = {name: self.batch.bind(name) for name in self.FIELDS}
+        self.batch.reset()
+        self.base = base_body
+        self._error = mujoco.batch.SimulationError
+
+    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+        c = self.f["ctrl"]
+        c[np.ix_(ids, act)] = ctrl
+
+    def step(self, ids: Array, nstep: int) -> dict[int, str]:
+        if getattr(self, "_dirty", False):
+            self.batch.set_models(self.models)
+            self._dirty = False
+        try:
+            self.batch.step(ids=np.asarray(ids, dtype=np.int64), nstep=nstep)
+        except self._error as exc:
+            return {int(i): self.batch.error(int(i)) for i in exc.ids}
+        return {}
+
+    def read(self) -> dict[str, Array]:
+        f = self.f
+        return {
+            "sensordata": f["sensordata"].copy(),
+            "qpos": f["qpos"].copy(),
+            "qvel": f["qvel"].copy(),
+            "actuator_force": f["actuator_force"].copy(),
+            "base_xpos": f["xpos"][:, self.base].copy(),
+            "base_xmat": f["xmat"][:, self.base].copy(),
+            "xpos": f["xpos"].copy(),
+            "warnings": np.asarray(self.batch.warning)[..., 1].copy(),
+            "warning_info": np.asarray(self.batch.warning)[..., 0].copy(),
+            "time": f["time"].copy(),
+        }
+
+    def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
+        self.models[i].geom_friction[geoms, 0] = mu
+        self._dirty = True  # the batch reads the models again (once) before the next step
+
+    def act(self, cols: Array) -> Array:
+        return self.f["act"][:, cols].copy()
+
+    def set_act(self, ids: Array, cols: Array, act: Array) -> None:
+        self.f["act"][np.ix_(ids, cols)] = act

@@ -1,0 +1,89 @@
+"""What the run and comparison figures share: sizes, labels, method colours, the trace access
+(:func:`run0`), the funnel bound, saving.
+
+Every figure reads run 0 of a :class:`~atcr_mj.trace.Trace` only (:func:`run0`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..trace import Trace  # noqa: E402
+
+Array = np.ndarray
+
+DPI = 110
+FIGSIZE = (8.0, 6.0)
+AXES = ("x", "y", "theta")
+ERR_LABELS = (r"$e_x$ (m)", r"$e_y$ (m)", r"$e_\theta$ (rad)")
+D_LABELS = (r"$d_{v1}$ (x)", r"$d_{v2}$ (y)", r"$d_{v3}$ ($\theta$)")
+WHEELS = ("fl", "fr", "rl", "rr")
+VIOLATION = "red"
+
+# Fixed colours so a method looks the same in every comparison figure.
+METHOD_COLORS = {
+    "PPC+ASMDOB": "tab:blue",
+    "PPC+ESO": "tab:purple",
+    "PPC": "tab:cyan",
+    "SMC": "tab:orange",
+    "PID": "tab:green",
+    "SMC+ASMDOB": "tab:brown",
+    "SMC+ESO": "tab:olive",
+    "PID+ASMDOB": "tab:pink",
+    "PID+ESO": "tab:gray",
+}
+_FALLBACK = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
+             "tab:gray", "tab:olive", "tab:cyan")
+
+
+def method_label(controller: str, observer: str) -> str:
+    """The figure label of a method: ``"PPC+ASMDOB"``, or ``"SMC"`` without an observer."""
+    c = str(controller).upper()
+    return c if observer in (None, "", "none") else f"{c}+{str(observer).upper()}"
+
+
+def method_color(label: str, index: int = 0) -> str:
+    """The fixed colour of ``label`` (a fallback cycle for unknown labels)."""
+    return METHOD_COLORS.get(label.upper(), _FALLBACK[index % len(_FALLBACK)])
+
+
+def run0(trace: Trace, name: str) -> Array | None:
+    """Run 0 of ``trace[name]``, or ``None`` if the trace does not have it."""
+    arr = trace.data.get(name)
+    if arr is None:
+        return None
+    arr = np.asarray(arr, dtype=float)
+    return arr[:, 0] if arr.ndim >= 2 else arr
+
+
+def funnel_bound(trace: Trace) -> Array:
+    """``ε ρ`` of run 0 as ``(K, 3)`` (broadcast if it was stored per axis only)."""
+    b = run0(trace, "bound")
+    if b is None:
+        return np.full((len(trace.t), 3), np.nan)
+    return np.broadcast_to(b.reshape(len(trace.t), -1), (len(trace.t), 3))
+
+
+def save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        fig.savefig(path, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def finite_range(*arrays: Array) -> tuple[float, float] | None:
+    vals = [a[np.isfinite(a)] for a in arrays if a is not None and np.size(a)]
+    vals = [v for v in vals if v.size]
+    if not vals:
+        return None
+    allv = np.concatenate(vals)
+    return float(allv.min()), float(allv.max())

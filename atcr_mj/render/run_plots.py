@@ -1,0 +1,271 @@
+"""The PNG figures of one run (:func:`run_figures`): trajectory, errors in the funnel,
+disturbance estimate, inputs, and when recorded slip, localisation error and hitch force.
+
+Optional physics extras (wheel speeds, slip, trolleys) are drawn when present and skipped
+when absent.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..trace import Trace
+from .plot_common import (
+    D_LABELS,
+    ERR_LABELS,
+    FIGSIZE,
+    VIOLATION,
+    WHEELS,
+    Array,
+    finite_range,
+    funnel_bound,
+    run0,
+    save,
+)
+
+
+def _title(cfg: Any, what: str) -> str:
+    name = getattr(cfg, "name", "run")
+    ctrl = getattr(cfg, "controller", "?")
+    obs = getattr(cfg, "observer", "?")
+    engine = getattr(cfg, "engine", None)
+    eng = f" [{engine}]" if engine else ""
+    return f"{what} — {name}{eng}: {ctrl} / {obs}"
+
+
+def _fault_note(trace: Trace) -> str:
+    if not trace.fault:
+        return ""
+    when = f" at t={trace.fault_time:.3g} s" if trace.fault_time is not None else ""
+    return f"\nFAULT{when}: {trace.fault}"
+
+
+def _mark_fault(ax, trace: Trace) -> None:
+    if trace.fault and trace.fault_time is not None:
+        ax.axvline(trace.fault_time, color="k", lw=1.0, ls=":")
+
+
+def _shade_saturation(ax, t: Array, sat: Array | None, label: bool = True) -> None:
+    if sat is None:
+        return
+    on = np.nan_to_num(sat.reshape(len(t), -1).max(axis=1)) > 0.5
+    if on.any():
+        ax.fill_between(t, 0, 1, where=on, step="post", color="0.8", alpha=0.6, lw=0,
+                        transform=ax.get_xaxis_transform(),
+                        label="saturated" if label else None)
+
+
+def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
+    """Write the figures of one run into ``out`` and return their paths.
+
+    Always ``trajectory.png``, ``errors_funnel.png``, ``disturbance.png`` and ``inputs.png``;
+    ``slip.png`` only when the trace has slip extras (physics runs), ``sensing.png`` when
+    the controller saw an estimate (realistic sensing), ``hitch.png`` when a chain was towed.
+    """
+    out = Path(out)
+    paths = [
+        _trajectory(trace, cfg, out / "trajectory.png"),
+        _errors_funnel(trace, cfg, out / "errors_funnel.png"),
+        _disturbance(trace, cfg, out / "disturbance.png"),
+        _inputs(trace, cfg, out / "inputs.png"),
+    ]
+    if any(k in trace.data for k in ("slip_long", "lateral_vel", "yaw_rate_ratio")):
+        paths.append(_slip(trace, cfg, out / "slip.png"))
+    cov = run0(trace, "q_est_cov")
+    if cov is not None and np.nanmax(cov) > 0:
+        paths.append(_sensing(trace, cfg, out / "sensing.png"))
+    hf = run0(trace, "hitch_force")
+    if hf is not None and np.nanmax(np.abs(hf)) > 0:
+        paths.append(_hitch(trace, cfg, out / "hitch.png"))
+    return paths
+
+
+def _sensing(trace: Trace, cfg: Any, path: Path) -> Path:
+    """Localisation error ``q̂ − q`` per axis against the estimator's own ±2σ."""
+    t, dq = trace.t, run0(trace, "q_est") - run0(trace, "q")
+    std = np.sqrt(np.maximum(np.diagonal(run0(trace, "q_est_cov"), axis1=1, axis2=2), 0.0))
+    fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
+    for i, (ax, name) in enumerate(zip(axs, ("x (m)", "y (m)", r"$\theta$ (rad)"),
+                                       strict=True)):
+        ax.fill_between(t, -2 * std[:, i], 2 * std[:, i], color="tab:blue", alpha=0.2,
+                        lw=0, label=r"EKF $\pm 2\sigma$")
+        ax.plot(t, dq[:, i], color="k", lw=0.8, label="estimate − truth")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        _mark_fault(ax, trace)
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Localisation error") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _hitch(trace: Trace, cfg: Any, path: Path) -> Path:
+    t, f = trace.t, run0(trace, "hitch_force")
+    fig, ax = plt.subplots(1, 1, figsize=(FIGSIZE[0], FIGSIZE[1] / 2))
+    ax.plot(t, f, color="tab:brown", lw=0.9)
+    ax.set(xlabel="t (s)", ylabel="hitch force (N)")
+    ax.grid(alpha=0.3)
+    _mark_fault(ax, trace)
+    fig.suptitle(_title(cfg, "Force of the chain on the hitch") + _fault_note(trace),
+                 fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _trajectory(trace: Trace, cfg: Any, path: Path) -> Path:
+    q, p_ref = run0(trace, "q"), run0(trace, "p_ref")
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    if p_ref is not None:
+        ax.plot(p_ref[:, 0], p_ref[:, 1], "k--", lw=1.2, label="reference")
+    ax.plot(q[:, 0], q[:, 1], color="tab:blue", lw=1.4, label="robot")
+    if len(q):
+        ax.plot(q[0, 0], q[0, 1], "o", color="tab:green", ms=7, label="start")
+        ax.plot(q[-1, 0], q[-1, 1], "s", color="tab:blue", ms=6, label="end")
+    troll = run0(trace, "trolley_xy")
+    if troll is not None and troll.ndim == 3:
+        for j in range(troll.shape[1]):
+            ax.plot(troll[:, j, 0], troll[:, j, 1], color="tab:brown", lw=0.9, alpha=0.8,
+                    label="trolleys" if j == 0 else None)
+            ax.plot(troll[-1, j, 0], troll[-1, j, 1], "^", color="tab:brown", ms=5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(_title(cfg, "Trajectory") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _errors_funnel(trace: Trace, cfg: Any, path: Path) -> Path:
+    t, e, b = trace.t, run0(trace, "e"), funnel_bound(trace)
+    fig, axs = plt.subplots(3, 2, figsize=FIGSIZE, sharex="col",
+                            gridspec_kw={"width_ratios": [3, 2]})
+    t_mid = t[0] + 0.5 * (t[-1] - t[0]) if len(t) else 0.0
+    late = t >= t_mid
+    for i in range(3):
+        viol = np.abs(e[:, i]) >= b[:, i]
+        for col, ax in enumerate(axs[i]):
+            ax.fill_between(t, -b[:, i], b[:, i], color="tab:blue", alpha=0.15, lw=0,
+                            label=r"$\pm\varepsilon\rho$ (funnel)")
+            ax.plot(t, b[:, i], color="tab:blue", lw=0.6, alpha=0.6)
+            ax.plot(t, -b[:, i], color="tab:blue", lw=0.6, alpha=0.6)
+            ax.plot(t, e[:, i], color="k", lw=0.9, label="error")
+            if viol.any():
+                ax.plot(t[viol], e[viol, i], ".", color=VIOLATION, ms=2.5, label="violation")
+            ax.axhline(0, color="0.5", lw=0.5)
+            ax.grid(alpha=0.3)
+            _mark_fault(ax, trace)
+            if col == 1 and late.any():
+                if t[-1] > t_mid:  # a run cut short (diverged at once) has no second half
+                    ax.set_xlim(t_mid, t[-1])
+                rng = finite_range(np.abs(e[late, i]), b[late, i])
+                if rng is not None and rng[1] > 0:
+                    ax.set_ylim(-1.15 * rng[1], 1.15 * rng[1])
+        axs[i, 0].set_ylabel(ERR_LABELS[i])
+        n_v = int(viol.sum())
+        axs[i, 0].text(0.99, 0.04, f"{n_v} violating ticks" if n_v else "inside the funnel",
+                       transform=axs[i, 0].transAxes, ha="right", va="bottom", fontsize=7,
+                       color=VIOLATION if n_v else "0.3",
+                       bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
+    handles, labels = {}, {}
+    for ax in axs[:, 0]:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+            labels.setdefault(lab, lab)
+    fig.legend(list(handles.values()), list(labels), loc="upper center", ncol=3, fontsize=8,
+               bbox_to_anchor=(0.5, 0.955), frameon=False)
+    axs[0, 1].set_title("zoom: second half", fontsize=9)
+    axs[-1, 0].set_xlabel("t (s)")
+    axs[-1, 1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Tracking errors in the funnel") + _fault_note(trace), fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    return save(fig, path)
+
+
+def _disturbance(trace: Trace, cfg: Any, path: Path) -> Path:
+    t, d, dh = trace.t, run0(trace, "d_true"), run0(trace, "d_hat")
+    fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
+    for i, ax in enumerate(axs):
+        if d is not None:
+            ax.plot(t, d[:, i], "k--", lw=1.2, label="d (true)")
+        if dh is not None:
+            ax.plot(t, dh[:, i], color="tab:red", lw=1.0, label=r"$\hat d$")
+        ax.set_ylabel(D_LABELS[i])
+        ax.grid(alpha=0.3)
+        _mark_fault(ax, trace)
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[-1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Disturbance estimate") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:
+    t, u, ua = trace.t, run0(trace, "u"), run0(trace, "u_applied")
+    ws, wc = run0(trace, "wheel_speed"), run0(trace, "wheel_cmd")
+    sat = run0(trace, "saturated")
+    wheels = ws is not None or wc is not None
+    fig, axs = plt.subplots(3 if wheels else 2, 1, figsize=FIGSIZE, sharex=True)
+    for i, (ax, name) in enumerate(zip(axs[:2], ("v (m/s)", r"$\omega$ (rad/s)"), strict=True)):
+        _shade_saturation(ax, t, sat, label=i == 0)
+        if u is not None:
+            ax.plot(t, u[:, i], color="tab:blue", lw=1.0, label="commanded")
+        if ua is not None:
+            ax.plot(t, ua[:, i], color="tab:orange", lw=1.0, ls="--", label="applied")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        _mark_fault(ax, trace)
+    axs[0].legend(loc="upper right", fontsize=8)
+    if wheels:
+        ax = axs[2]
+        _shade_saturation(ax, t, sat, label=False)
+        for j in range(4):
+            c = f"C{j}"
+            w = WHEELS[j]
+            if wc is not None and wc.ndim == 2 and j < wc.shape[1]:
+                ax.plot(t, wc[:, j], color=c, lw=0.9, ls="--", label=f"{w} cmd")
+            if ws is not None and ws.ndim == 2 and j < ws.shape[1]:
+                ax.plot(t, ws[:, j], color=c, lw=0.9, label=f"{w} meas")
+        ax.set_ylabel("wheel (rad/s)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7, ncol=4)
+    axs[-1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Inputs") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _slip(trace: Trace, cfg: Any, path: Path) -> Path:
+    t = trace.t
+    sl, lat, yrr = (run0(trace, k) for k in ("slip_long", "lateral_vel", "yaw_rate_ratio"))
+    sat = run0(trace, "saturated")
+    fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
+    rows = ((sl, "slip ratio"), (lat, "lateral vel (m/s)"), (yrr, "yaw-rate ratio"))
+    for j, (ax, (arr, name)) in enumerate(zip(axs, rows, strict=True)):
+        _shade_saturation(ax, t, sat, label=j == 0)
+        if arr is None:
+            ax.text(0.5, 0.5, "not recorded", ha="center", va="center", transform=ax.transAxes)
+        elif arr.ndim == 2:
+            for j in range(arr.shape[1]):
+                ax.plot(t, arr[:, j], color=f"C{j}", lw=0.9,
+                        label=WHEELS[j] if j < len(WHEELS) else str(j))
+        else:
+            ax.plot(t, arr, color="tab:blue", lw=0.9)
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        _mark_fault(ax, trace)
+    if yrr is not None:
+        axs[2].axhline(1.0, color="0.4", lw=0.7, ls="--")
+    for ax in axs:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right", fontsize=7, ncol=5)
+    axs[-1].set_xlabel("t (s)")
+    fig.suptitle(_title(cfg, "Slip") + _fault_note(trace), fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)

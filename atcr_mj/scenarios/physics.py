@@ -1,0 +1,113 @@
+"""What the physics scenarios share: the 100 Hz gains, the engine switch, the start on the path.
+
+>>> from atcr_mj import scenarios
+>>> cfg = scenarios.use_physics(scenarios.get("paper_circle"))   # MuJoCo + realistic sensing
+>>> cfg.engine, cfg.sensing.mode, cfg.ppc.k1
+('mujoco', 'realistic', 1.0)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import ScenarioConfig
+
+PHYSICS_GAINS: dict[str, str] = {
+    # The 1 kHz kinematic gains of the defaults are too fast for a 100 Hz loop closed through
+    # wheel drives, skid, a towed load and realistic sensing (period-2 oscillation of ω; an
+    # observer fast enough to amplify the EKF's 10 Hz fix corrections). This set was chosen on
+    # ``tune_physics`` (tools/tune_gains.py physics, physics_pid, physics_eso), never on the
+    # acceptance scenarios.
+    "ppc.k1": "1.0",
+    "ppc.k1_theta": "4.0",
+    "ppc.delta": "0.02",
+    "mapper.wheel_accel_max": "100",
+    "asmdob.lambda2": "3",
+    "asmdob.lambda0": "0.2",
+    "asmdob.kd": "0.5",
+    "asmdob.delta": "0.02",
+    "eso.omega_o": "2",
+    "pid.kp": "4.0",
+    "pid.ki": "2.0",
+    "pid.kp_theta": "2.0",
+    "smc.k": "2.0",
+    "smc.delta": "0.02",
+}
+
+
+def use_physics(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Switch a config to the MuJoCo engine with the 100 Hz gain set above."""
+    from ..config import apply_override
+
+    cfg.engine = "mujoco"
+    cfg.disturbance.paper = False  # the plant makes its own disturbance
+    cfg.sensing.mode = "realistic"  # encoders + gyro + delayed lidar fixes, fused by an EKF
+    for k, v in PHYSICS_GAINS.items():
+        apply_override(cfg, k, v)
+    return cfg
+
+
+def with_engine(cfg: ScenarioConfig, engine: str | None) -> ScenarioConfig:
+    """``--engine``: a physics engine on a kinematic scenario also takes the 100 Hz gains and
+    realistic sensing; the kinematic engine on a physics scenario has the paper's perfect
+    state (it has no wheels for encoders to count)."""
+    if engine in ("mujoco", "batch") and cfg.engine == "kinematic":
+        use_physics(cfg)
+    if engine == "kinematic":
+        cfg.sensing.mode = "perfect"
+    if engine is not None:
+        cfg.engine = engine
+    return cfg
+
+
+def on_path(cfg: ScenarioConfig) -> ScenarioConfig:
+    """Start on the reference at rest, facing along it, with a funnel for small errors.
+
+    Periodic references get a 2 s ramp from rest (a towing robot at rest cannot follow a
+    reference that starts at speed).
+    """
+    from ..factory import make_reference
+
+    if cfg.reference.kind != "waypoints":
+        cfg.reference.ramp = 2.0
+    s = make_reference(cfg).sample(0.0)
+    cfg.initial.x, cfg.initial.y = float(s.p[0, 0]), float(s.p[0, 1])
+    v = s.v[0] if np.linalg.norm(s.v[0]) > 1e-9 else make_reference(cfg).sample(0.5).v[0]
+    cfg.initial.theta = float(np.arctan2(v[1], v[0]))
+    cfg.funnel.rho0 = (0.3, 0.3, 0.8)
+    cfg.funnel.rho_inf = (0.05, 0.05, 0.3)
+    cfg.funnel.k_rho = (1.0, 1.0, 1.0)
+    cfg.steady_from = 8.0
+    return cfg
+
+
+def polyline_with_arcs(corners: list[tuple[float, float]], radius: float,
+                       step: float = 0.25) -> list[list[float]]:
+    """Dense waypoints along straight segments joined by circular fillets of ``radius``.
+
+    The cubic spline of :class:`~atcr_mj.control.reference.WaypointPath` through these
+    points follows the straights and arcs closely (no overshoot at the corners).
+    """
+    P = np.asarray(corners, dtype=float)
+    pts = [P[0]]
+    for i in range(1, len(P) - 1):
+        a, b, c = P[i - 1], P[i], P[i + 1]
+        u1, u2 = (b - a) / np.linalg.norm(b - a), (c - b) / np.linalg.norm(c - b)
+        turn = np.arctan2(u1[0] * u2[1] - u1[1] * u2[0], u1 @ u2)
+        d = radius * np.tan(abs(turn) / 2)
+        p_in = b - u1 * d
+        pts += list(np.linspace(pts[-1], p_in, max(2, int(np.linalg.norm(p_in - pts[-1]) /
+                                                         step)))[1:])
+        n = np.array([-u1[1], u1[0]]) * np.sign(turn)
+        centre = p_in + n * radius
+        a0 = np.arctan2(*(p_in - centre)[::-1])
+        k = max(3, int(abs(turn) * radius / step))
+        ang = a0 + np.sign(turn) * np.linspace(0, abs(turn), k)
+        pts += [centre + radius * np.array([np.cos(t), np.sin(t)]) for t in ang[1:]]
+    end = P[-1]
+    pts += list(np.linspace(pts[-1], end, max(2, int(np.linalg.norm(end - pts[-1]) / step)))[1:])
+    out = [pts[0]]
+    for p in pts[1:]:  # a fillet may end exactly where the next begins
+        if np.linalg.norm(p - out[-1]) > 1e-6:
+            out.append(p)
+    return [[float(x), float(y)] for x, y in out]

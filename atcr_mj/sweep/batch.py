@@ -1,0 +1,60 @@
+"""The batch backend: chunks of rows run in this process, one ``simulate_many`` call each.
+
+    for chunk, metrics in run_chunks(make_chunks(rows, 0), nthread=4):
+        ...                                  # one metrics dict per row of the chunk
+
+:func:`run_chunk` is also what a Ray worker runs (:mod:`atcr_mj.sweep.ray_backend`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+
+from ..config import ScenarioConfig
+from ..jsonsafe import plain
+from .plan import Row
+
+
+def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
+    """Metrics (without config) of each config: one ``simulate_many`` call for physics,
+    ``simulate`` one by one for kinematic configs. The same code runs in Ray workers.
+
+    Metrics are JSON-safe (:func:`atcr_mj.jsonsafe.plain`, non-finite floats as ``None``).
+    If the chunk raises, its rows run one by one so that only the faulty one is lost; a
+    single row that raises becomes ``status = "error"`` with the exception as its fault.
+    """
+    from ..run import evaluate, simulate, simulate_many
+
+    t0 = time.perf_counter()
+    try:
+        if cfgs[0].engine == "kinematic":
+            results = []
+            for c in cfgs:
+                t = time.perf_counter()
+                trace = simulate(c)
+                results.append((trace, time.perf_counter() - t))
+        else:
+            results = simulate_many(cfgs, nthread=nthread)
+        out = []
+        for c, (trace, wall) in zip(cfgs, results, strict=True):
+            m = evaluate(c, trace, wall)
+            m.pop("config", None)
+            out.append(plain(m, nonfinite="null"))
+        return out
+    except Exception as exc:
+        if len(cfgs) > 1:
+            return [run_chunk([c], nthread)[0] for c in cfgs]
+        c = cfgs[0]
+        return [{"scenario": c.name, "engine": c.engine, "controller": c.controller,
+                 "observer": c.observer, "status": "error",
+                 "fault": {"message": f"{type(exc).__name__}: {exc}"},
+                 "wall_time_s": time.perf_counter() - t0}]
+
+
+def run_chunks(chunks: list[list[Row]], nthread: int = 1
+               ) -> Iterator[tuple[list[Row], list[dict]]]:
+    """Run ``chunks`` one after the other with ``nthread`` MuJoCo threads each, yielding
+    ``(chunk, metrics)`` as each finishes (a :data:`~atcr_mj.sweep.plan.RunChunks`)."""
+    for ch in chunks:
+        yield ch, run_chunk([r.cfg for r in ch], nthread)

@@ -1,0 +1,77 @@
+"""``atcr-mj sweep SCENARIO --grid KEY=A:B:N ...``: the subcommand's arguments and its run.
+
+    atcr-mj sweep tow_circle --grid floor.mu=0.1:1.0:10 --grid trolleys=0,3 \\
+        --method ppc+asmdob,pid+none --set duration=20 --repeats 3
+
+:func:`add_arguments` fills the ``sweep`` subparser of :mod:`atcr_mj.cli`; :func:`cli` parses
+its values (:mod:`.grid`), runs :func:`~atcr_mj.sweep.driver.sweep` and prints the envelope.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..config import parse_set
+from ..errors import ConfigError
+from .driver import RENDERS, sweep
+from .grid import parse_grid, parse_methods
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``atcr-mj sweep``."""
+    p.add_argument("scenario", help="scenario name (see `atcr-mj list`)")
+    p.add_argument("--grid", action="append", default=[], metavar="KEY=A:B:N|V1,V2,...",
+                   help="a swept config key: N values from A to B inclusive, or a list "
+                   "(repeatable; the first two axes are the heatmap axes)")
+    p.add_argument("--controller", help="comma list of controllers (default ppc)")
+    p.add_argument("--observer", help="comma list of observers, crossed with --controller "
+                   "(default asmdob)")
+    p.add_argument("--method", help="comma list of CONTROLLER+OBSERVER pairs, e.g. "
+                   "ppc+asmdob,pid+none (instead of crossing --controller and --observer)")
+    p.add_argument("--repeats", type=int, default=1, help="runs per point, seeds S, S+1, ...")
+    p.add_argument("--seed", type=int, default=0, help="first seed S (default 0)")
+    p.add_argument("--engine", help="override the scenario's engine (mujoco gets the 100 Hz "
+                   "physics gains, as in `atcr-mj run`)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="fixed override of every run (repeatable)")
+    p.add_argument("--backend", default="batch", help="batch (this process) or ray "
+                   "(needs pip install 'atcr-mj[ray]')")
+    p.add_argument("--workers", type=int, help="ray: CPUs of the local cluster (default all)")
+    p.add_argument("--address", help="ray: join this cluster instead of starting one")
+    p.add_argument("--nthread", type=int, help="batch: MuJoCo threads per batch (default: "
+                   "one per CPU)")
+    p.add_argument("--chunk", type=int, default=0, help="at most N rows per simulate_many "
+                   "call, i.e. per persisted step (0 = a whole batch group)")
+    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/sweep)")
+
+
+def parse_axes(texts: list[str]) -> dict[str, list]:
+    """The ``--grid`` options as ``{key: values}`` (a key given twice raises)."""
+    grid: dict[str, list] = {}
+    for text in texts:
+        key, values = parse_grid(text)
+        if key in grid:
+            raise ConfigError(key, "given twice as --grid")
+        grid[key] = values
+    return grid
+
+
+def cli(args: argparse.Namespace) -> int:
+    """Parse, run :func:`sweep`, print the envelope. Exit 0 even if some rows failed."""
+    grid = parse_axes(args.grid)
+    methods = parse_methods(args.method, args.controller, args.observer)
+    fixed = dict(parse_set(args.set))
+    out = args.out or RENDERS / args.scenario / "sweep"
+    t0 = time.perf_counter()
+    rows = sweep(args.scenario, grid, methods, repeats=args.repeats, seed=args.seed,
+                 fixed=fixed, out=out, backend=args.backend, workers=args.workers,
+                 address=args.address, nthread=args.nthread, progress=sys.stderr.isatty(),
+                 chunk=args.chunk, engine=args.engine)
+    print((out / "envelope.md").read_text())
+    failed = sum(bool(r["failed"]) for r in rows)
+    print(f"{args.scenario}: {len(rows)} runs ({failed} failed) in "
+          f"{time.perf_counter() - t0:.1f} s -> {out}")
+    return 0

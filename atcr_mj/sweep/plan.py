@@ -1,0 +1,111 @@
+"""The rows of a sweep: one validated config per grid point × method × repeat, and chunks.
+
+    spec, rows = expand("tow_circle", {"floor.mu": [0.3, 0.8]}, [("ppc", "asmdob")],
+                        fixed={"duration": "5"})
+    chunks = make_chunks(rows, chunk=0)      # one simulate_many call each
+
+A *row* is one run: the scenario, the ``fixed`` overrides, one value per grid axis, one
+``(controller, observer)`` method and one seed (``seed + repeat``). Its id is a stable hash
+of those resolved overrides (:func:`row_id`). The *spec* is what identifies the sweep (and
+its output folder): scenario, engine, axes, methods, repeats, seed, fixed overrides and a hash
+of the resolved base config.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from .. import scenarios
+from ..config import ScenarioConfig, apply_override, coerce, to_dict, validate
+from ..errors import ConfigError
+from ..jsonsafe import plain
+from .grid import as_text, axis_values, check_key, key_types
+
+
+@dataclass
+class Row:
+    """One run of the sweep: its overrides and its validated config."""
+
+    index: int
+    id: str
+    params: dict[str, Any]
+    controller: str
+    observer: str
+    repeat: int
+    seed: int
+    cfg: ScenarioConfig
+
+
+# A backend: runs chunks of rows, yielding ``(chunk, metrics)`` as each chunk finishes (one
+# metrics dict per row, in order; a chunk it lost is not yielded). See batch and ray_backend.
+RunChunks = Callable[[list[list[Row]]], Iterator[tuple[list[Row], list[dict]]]]
+
+
+def row_id(params: dict[str, Any], controller: str, observer: str, seed: int) -> str:
+    """Stable hash of a row's resolved overrides (axis values, method, seed)."""
+    text = json.dumps({"params": params, "controller": controller, "observer": observer,
+                       "seed": seed}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
+           repeats: int = 1, seed: int = 0, fixed: dict[str, Any] | None = None,
+           engine: str | None = None) -> tuple[dict, list[Row]]:
+    """The spec and the validated rows of a sweep (raises ConfigError, runs nothing).
+
+    Rows are ordered method, then grid point (the last axis fastest), then repeat.
+    """
+    base = scenarios.get(scenario)
+    scenarios.with_engine(base, engine)
+    types = key_types(base)
+    fixed = {k: as_text(v) for k, v in (fixed or {}).items()}
+    for k, v in fixed.items():
+        check_key(k, types)
+        if k in grid:
+            raise ConfigError(k, "is both a --set override and a --grid axis")
+        apply_override(base, k, v)
+    axes = {k: axis_values(k, check_key(k, types), vals) for k, vals in grid.items()}
+    if not isinstance(repeats, int) or repeats < 1:
+        raise ConfigError("--repeats", f"must be an integer >= 1, got {repeats}")
+    if not methods:
+        raise ConfigError("--method", "needs at least one controller+observer")
+    rows: list[Row] = []
+    for c, o in methods:
+        for combo in itertools.product(*axes.values()):
+            params = dict(zip(axes, combo, strict=True))
+            for r in range(repeats):
+                cfg = copy.deepcopy(base)
+                for k, v in params.items():
+                    apply_override(cfg, k, as_text(v))
+                cfg.controller, cfg.observer, cfg.seed = c, o, seed + r
+                validate(cfg)  # covers trolleys, friction, patches and trolley mass too
+                rid = row_id(params, c, o, seed + r)
+                rows.append(Row(len(rows), rid, params, c, o, r, seed + r, cfg))
+    base_text = json.dumps(to_dict(base), sort_keys=True)  # catches edited scenario code
+    spec = {"scenario": scenario, "engine": engine,
+            "axes": [{"key": k, "values": v} for k, v in axes.items()],
+            "methods": [list(m) for m in methods], "repeats": repeats, "seed": seed,
+            "fixed": {k: plain(coerce(k, types[k], v)) for k, v in fixed.items()},
+            "base_config_sha256": hashlib.sha256(base_text.encode()).hexdigest()[:16]}
+    return spec, rows
+
+
+def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
+    """Rows grouped by :func:`atcr_mj.run.batch_key` (first-appearance order), split into
+    ``chunk`` rows at most (``0`` = whole groups; kinematic rows default to one per chunk)."""
+    from ..run import batch_key
+
+    groups: dict[str, list[Row]] = {}
+    for r in rows:
+        groups.setdefault(batch_key(r.cfg), []).append(r)
+    out = []
+    for g in groups.values():
+        size = chunk or (1 if g[0].cfg.engine == "kinematic" else len(g))
+        out += [g[i:i + size] for i in range(0, len(g), size)]
+    return out
