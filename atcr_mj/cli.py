@@ -15,9 +15,9 @@ from . import scenarios
 from .config import CONTROLLERS, ENGINES, OBSERVERS, apply_override, help_config, parse_set
 from .config import validate as validate_config
 from .errors import ConfigError
+from .trace import RENDERS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
-RENDERS = Path("renders")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -29,9 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .control.kinematics import wrap_angle
-from .trace import Trace
-
-AXES = ("x", "y", "theta")
+from .trace import AXES, Trace
 
 
 def _stats(a: np.ndarray) -> dict:

@@ -103,15 +103,17 @@ def model_hashes(plant) -> list[str | None]:
 
 
 def provenance(cfg: ScenarioConfig, trace: Trace) -> dict:
-    """Versions of the software and hashes of the model and config that produced a run."""
-    import mujoco
+    """Versions of the software and hashes of the model and config that produced a run.
+
+    MuJoCo's version comes from the package metadata, so a kinematic run never imports it."""
+    from importlib.metadata import version
 
     from . import __version__
 
     cfg_text = json.dumps(to_dict(cfg), sort_keys=True, allow_nan=True)
     return {
         "atcr_mj": __version__,
-        "mujoco": mujoco.__version__,
+        "mujoco": version("mujoco"),
         "numpy": np.__version__,
         "python": platform.python_version(),
         "model_sha256": trace.meta.get("model_sha256"),

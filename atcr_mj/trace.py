@@ -20,6 +20,10 @@ import numpy as np
 
 Array = np.ndarray
 
+AXES = ("x", "y", "theta")
+"""Names of the pose and error axes, in the order of every ``(…, 3)`` array."""
+RENDERS = Path("renders")
+"""Default root of every output folder (``renders/<scenario>/…``)."""
 CORE = ("q", "p_ref", "v_ref", "phi", "e", "u", "u_applied", "d_true", "d_hat", "rho", "bound")
 
 

@@ -257,5 +257,5 @@ def test_coupling_config_validated() -> None:
         setattr(cfg.trolley, key, value)
         with pytest.raises(ConfigError, match=f"trolley.{key}"):
             validate(cfg)
-    with pytest.raises(ValueError, match="unknown coupling"):
-        build_scene(trolley=TrolleyConfig(coupling="chain"), n_trolleys=1)
+    with pytest.raises(ValueError, match="trolley.coupling: unknown value 'chain'"):
+        build_scene(trolley=TrolleyConfig(coupling="chain"), n_trolleys=1)  # at construction

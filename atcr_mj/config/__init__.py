@@ -29,11 +29,10 @@ from .schema import (
     to_dict,
     type_name,
 )
-from .validate import physics_dt, trolley_parts_mass, validate
+from .validate import validate
 
 __all__ = [
     "CONTROLLERS", "DEFAULT_CONTROL_DT", "ENGINES", "OBSERVERS", "REFERENCES", "ConfigError",
     "InitialConfig", "LimitsConfig", "ReferenceConfig", "ScenarioConfig", "apply_override",
-    "coerce", "help_config", "leaves", "parse_set", "physics_dt", "to_dict",
-    "trolley_parts_mass", "type_name", "validate",
+    "coerce", "help_config", "leaves", "parse_set", "to_dict", "type_name", "validate",
 ]

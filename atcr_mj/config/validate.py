@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..checks import choice, friction, nonneg, positive, rows
+from ..checks import choice, positive
 from ..errors import ConfigError
 from ..world.robot import physics_dt
 from ..world.trolleys import trolley_parts_mass
@@ -34,7 +34,7 @@ from .schema import CONTROLLERS, ENGINES, OBSERVERS, ScenarioConfig, leaves
 _INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
 _NAN_OK = ("initial.theta",)
 _SECTIONS = ("video", "funnel", "ppc", "asmdob", "eso", "pid", "smc", "reference",
-             "disturbance", "limits", "sensing")
+             "disturbance", "limits", "floor", "robot", "trolley", "mapper", "sensing")
 
 
 def _flat(v: Any) -> list:
@@ -77,61 +77,18 @@ def _check_steps(cfg: ScenarioConfig) -> None:
                           f"control_dt={h}, got {cfg.asmdob.c1}")
 
 
-def _check_world(cfg: ScenarioConfig) -> None:
-    """World parameters (checked for every engine: a kinematic config may be switched)."""
-    from ..world.couplings import COUPLINGS
-    from ..world.floor import check_patches
+def _check_chain(cfg: ScenarioConfig) -> None:
+    """The trolley count, and a trolley heavier than its own wheels and forks."""
     from ..world.trolleys import MAX_TROLLEYS
 
     n = cfg.trolleys
     if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= MAX_TROLLEYS:
         raise ConfigError("trolleys", f"must be an integer in [0, {MAX_TROLLEYS}], got {n}")
-    fl = cfg.floor
-    friction("floor.mu", fl.mu)
-    friction("floor.mu_step_value", fl.mu_step_value)
-    positive("floor.size", fl.size, " m")
-    rows("floor.patches", fl.patches, 5, "[x0, y0, x1, y1, mu]")
-    for i, patch in enumerate(fl.patches):
-        if not patch[4] >= 0:
-            raise ConfigError("floor.patches", f"patch {i}: mu must be >= 0 (a friction "
-                              f"coefficient), got {patch[4]}")
-    try:
-        check_patches(fl.patches, fl.size)
-    except ValueError as exc:
-        raise ConfigError("floor.patches", str(exc)) from None
-    ro = cfg.robot
-    friction("robot.wheel_friction", ro.wheel_friction)
-    for name, unit in (("mass", " kg"), ("speed_kp", " N*m*s/rad"), ("speed_ki", " N*m/rad"),
-                       ("gear_ratio", ""), ("wheel_torque_limit", " N*m"),
-                       ("wheel_speed_limit", " rad/s")):
-        positive(f"robot.{name}", getattr(ro, name), unit)
-    for name, unit in (("wheel_damping", " N*m*s/rad"), ("rotor_inertia", " kg*m^2"),
-                       ("gearbox_inertia", " kg*m^2"), ("tyre_stiffness", " N/m (0 = off)"),
-                       ("tyre_damping", " N*s/m")):
-        nonneg(f"robot.{name}", getattr(ro, name), unit)
-    tr = cfg.trolley
-    friction("trolley.caster_friction", tr.caster_friction)
-    for name in ("rolling_resistance", "caster_damping", "swivel_damping"):
-        nonneg(f"trolley.{name}", getattr(tr, name))
-    nonneg("trolley.payload", tr.payload, " kg")
-    choice("trolley.coupling", tr.coupling, COUPLINGS)
-    positive("trolley.drawbar_stiffness", tr.drawbar_stiffness, " N/m")
-    nonneg("trolley.drawbar_damping", tr.drawbar_damping, " N*s/m")
-    for name in ("tether_length", "hitch_length"):
-        positive(f"trolley.{name}", getattr(tr, name), " m")
-    if len(tr.rope_solref) != 2:
-        raise ConfigError("trolley.rope_solref", "must be 2 numbers [timeconst, dampratio], "
-                          f"got {list(tr.rope_solref)}")
     if n > 0:
         least = trolley_parts_mass() + 0.5
-        if not tr.mass > least:
+        if not cfg.trolley.mass > least:
             raise ConfigError("trolley.mass", f"must be > {least:g} kg (wheels and forks + "
-                              f"0.5 kg frame), got {tr.mass}")
-    mp = cfg.mapper
-    nonneg("mapper.track_factor", mp.track_factor, " (0 = from the calibration)")
-    positive("mapper.wheel_accel_max", mp.wheel_accel_max, " rad/s^2")
-    nonneg("mapper.wheel_speed_max", mp.wheel_speed_max, " rad/s (0 = the robot's limit)")
-    friction("mapper.mu", mp.mu)
+                              f"0.5 kg frame), got {cfg.trolley.mass}")
 
 
 def _check_initial(cfg: ScenarioConfig) -> None:
@@ -174,7 +131,7 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     if not cfg.steady_from >= 0:
         raise ConfigError("steady_from", f"must be >= 0 s, got {cfg.steady_from}")
     positive("settle_tol", cfg.settle_tol)
-    _check_world(cfg)
+    _check_chain(cfg)
     if cfg.engine == "kinematic" and cfg.sensing.mode != "perfect":
         raise ConfigError("sensing.mode", f"{cfg.sensing.mode!r} needs a physics engine "
                           "(mujoco, batch); allowed with the kinematic engine: perfect")

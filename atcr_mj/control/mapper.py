@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import friction, nonneg, positive
+
 Array = np.ndarray
 
 
@@ -54,6 +56,14 @@ class MapperConfig:
         default=0.0, metadata={"help": "wheel speed limit (rad/s); 0 = the robot's limit"}
     )
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "mapper.") -> None:
+        nonneg(prefix + "track_factor", self.track_factor, " (0 = from the calibration)")
+        positive(prefix + "wheel_accel_max", self.wheel_accel_max, " rad/s^2")
+        nonneg(prefix + "wheel_speed_max", self.wheel_speed_max, " rad/s (0 = the robot's limit)")
+        friction(prefix + "mu", self.mu)
 
 def chi_of_mu(mu: Array | float, calibration: dict | None, trolleys: int = 0) -> Array:
     """``χ(μ)`` from the calibration's polynomial (clipped to its μ range), 1 without one.

@@ -15,16 +15,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..trace import Trace  # noqa: E402
+from ..trace import AXES, Trace  # noqa: E402, F401  (AXES: the figures' axis names)
+from ..world.robot import WHEELS  # noqa: E402, F401  (the wheel order of the traces)
 
 Array = np.ndarray
 
 DPI = 110
 FIGSIZE = (8.0, 6.0)
-AXES = ("x", "y", "theta")
 ERR_LABELS = (r"$e_x$ (m)", r"$e_y$ (m)", r"$e_\theta$ (rad)")
 D_LABELS = (r"$d_{v1}$ (x)", r"$d_{v2}$ (y)", r"$d_{v3}$ ($\theta$)")
-WHEELS = ("fl", "fr", "rl", "rr")
 VIOLATION = "red"
 
 # Fixed colours so a method looks the same in every comparison figure.

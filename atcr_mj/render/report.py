@@ -10,9 +10,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from ..trace import atomic_write
+from ..trace import AXES, atomic_write
 
-AXES = ("x", "y", "theta")
 PHYSICS_KEYS = (
     "slip.longitudinal_mean",
     "slip.lateral_mean",

@@ -97,9 +97,14 @@ def _sensing(trace: Trace, cfg: Any, path: Path) -> Path:
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
         _mark_fault(ax, trace)
+    return _finish(fig, axs, cfg, trace, "Localisation error", path)
+
+
+def _finish(fig, axs, cfg: Any, trace: Trace, title: str, path: Path) -> Path:
+    """Legend on the top axes, time label on the bottom one, the title, then save."""
     axs[0].legend(loc="upper right", fontsize=8)
     axs[-1].set_xlabel("t (s)")
-    fig.suptitle(_title(cfg, "Localisation error") + _fault_note(trace), fontsize=10)
+    fig.suptitle(_title(cfg, title) + _fault_note(trace), fontsize=10)
     fig.tight_layout()
     return save(fig, path)
 
@@ -199,11 +204,7 @@ def _disturbance(trace: Trace, cfg: Any, path: Path) -> Path:
         ax.set_ylabel(D_LABELS[i])
         ax.grid(alpha=0.3)
         _mark_fault(ax, trace)
-    axs[0].legend(loc="upper right", fontsize=8)
-    axs[-1].set_xlabel("t (s)")
-    fig.suptitle(_title(cfg, "Disturbance estimate") + _fault_note(trace), fontsize=10)
-    fig.tight_layout()
-    return save(fig, path)
+    return _finish(fig, axs, cfg, trace, "Disturbance estimate", path)
 
 
 def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:

@@ -114,21 +114,13 @@ class Sensors:
 
     def _gyro_noise(self) -> Array:
         """This tick's standard normals of the gyro, ``(N,)``."""
-        j = self._calls % GYRO_BLOCK
-        if j == 0:
-            for g, out in zip(self._rngs, self._gyro_block, strict=True):
-                g.standard_normal(out=out)
         self._calls += 1
-        return self._gyro_block[:, j]
+        return _next_normals(self._rngs, self._gyro_block, self._calls - 1)
 
     def _fix_noise(self) -> Array:
         """This fix's standard normals, ``(N, 3)``."""
-        j = self._fixes % FIX_BLOCK
-        if j == 0:
-            for g, out in zip(self._rngs, self._fix_block, strict=True):
-                g.standard_normal(out=out)
         self._fixes += 1
-        return self._fix_block[:, j]
+        return _next_normals(self._rngs, self._fix_block, self._fixes - 1)
 
     def measure(self, k: int, truth: dict[str, Array]) -> Readings:
         """Readings at tick ``k`` from ``truth`` (``q`` (N,3), ``yaw_rate`` (N,),
@@ -151,3 +143,13 @@ class Sensors:
             fix = np.asarray(truth["q"], dtype=float) + self._fix_std * self._fix_noise()
             fix[:, 2] = wrap_angle(fix[:, 2])
         return Readings(k, v, gyro, fix)
+
+
+def _next_normals(rngs: list[np.random.Generator], block: Array, count: int) -> Array:
+    """Standard normals number ``count`` of each row: the block ``(N, B, …)`` is refilled,
+    one generator per row, every ``B`` draws (``block[:, count % B]``)."""
+    j = count % block.shape[1]
+    if j == 0:
+        for g, out in zip(rngs, block, strict=True):
+            g.standard_normal(out=out)
+    return block[:, j]

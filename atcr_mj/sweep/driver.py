@@ -24,14 +24,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from ..trace import check_out_dir
+from ..trace import RENDERS, check_out_dir
 from . import batch, ray_backend
 from .plan import Row, RunChunks, expand, make_chunks
 from .record import make_record
 from .store import Store, check_spec, read_rows
 from .summary import write_outputs
 
-RENDERS = Path("renders")
 FIGURE_INTERVAL_S = 20.0  # heatmaps (~0.6 s each) re-rendered at most this often, and at the end
 
 

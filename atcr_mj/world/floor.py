@@ -25,6 +25,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from atcr_mj.checks import friction, positive, rows
+from atcr_mj.errors import ConfigError
+
 if TYPE_CHECKING:
     import mujoco
 
@@ -60,6 +63,22 @@ class FloorConfig:
     )
     size: float = field(default=30.0, metadata={"help": "floor half-size [m]"})
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "floor.") -> None:
+        friction(prefix + "mu", self.mu)
+        friction(prefix + "mu_step_value", self.mu_step_value)
+        positive(prefix + "size", self.size, " m")
+        rows(prefix + "patches", self.patches, 5, "[x0, y0, x1, y1, mu]")
+        for i, patch in enumerate(self.patches):
+            if not patch[4] >= 0:
+                raise ConfigError(prefix + "patches", f"patch {i}: mu must be >= 0 (a friction "
+                                  f"coefficient), got {patch[4]}")
+        try:
+            check_patches(self.patches, self.size)
+        except ValueError as exc:
+            raise ConfigError(prefix + "patches", str(exc)) from None
 
 @dataclass(frozen=True)
 class FloorLayout:

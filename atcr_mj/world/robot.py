@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from atcr_mj.checks import friction, nonneg, positive
 from atcr_mj.world.assets import ROBOT_ASSET, asset, asset_path, read_text
 
 if TYPE_CHECKING:
@@ -206,6 +207,19 @@ class RobotConfig:
                   "ratio 0.1 (assumption: lightly damped rubber tyre)"},
     )
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "robot.") -> None:
+        friction(prefix + "wheel_friction", self.wheel_friction)
+        for name, unit in (("mass", " kg"), ("speed_kp", " N*m*s/rad"), ("speed_ki", " N*m/rad"),
+                           ("gear_ratio", ""), ("wheel_torque_limit", " N*m"),
+                           ("wheel_speed_limit", " rad/s")):
+            positive(prefix + name, getattr(self, name), unit)
+        for name, unit in (("wheel_damping", " N*m*s/rad"), ("rotor_inertia", " kg*m^2"),
+                           ("gearbox_inertia", " kg*m^2"), ("tyre_stiffness", " N/m (0 = off)"),
+                           ("tyre_damping", " N*s/m")):
+            nonneg(prefix + name, getattr(self, name), unit)
 
 def wheel_armature(cfg: RobotConfig) -> float:
     """The wheel joint's armature derived from ``cfg``: ``N² (J_m + J_g)`` [kg·m²]."""

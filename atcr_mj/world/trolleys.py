@@ -43,6 +43,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from atcr_mj.checks import choice, friction, nonneg, positive
+from atcr_mj.errors import ConfigError
 from atcr_mj.world.assets import TROLLEY_ASSET, asset, asset_path, read_text
 from atcr_mj.world.couplings import COUPLINGS, HitchModel, add_coupling, add_hitch_sensors
 
@@ -145,6 +147,24 @@ class TrolleyConfig:
         },
     )
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "trolley.") -> None:
+        """Ranges of each parameter (the mass against the trolley's own parts, which needs
+        the asset, is checked by the scenario when a chain is towed)."""
+        friction(prefix + "caster_friction", self.caster_friction)
+        for name in ("rolling_resistance", "caster_damping", "swivel_damping"):
+            nonneg(prefix + name, getattr(self, name))
+        nonneg(prefix + "payload", self.payload, " kg")
+        choice(prefix + "coupling", self.coupling, COUPLINGS)
+        positive(prefix + "drawbar_stiffness", self.drawbar_stiffness, " N/m")
+        nonneg(prefix + "drawbar_damping", self.drawbar_damping, " N*s/m")
+        for name in ("tether_length", "hitch_length"):
+            positive(prefix + name, getattr(self, name), " m")
+        if len(self.rope_solref) != 2:
+            raise ConfigError(prefix + "rope_solref", "must be 2 numbers [timeconst, "
+                              f"dampratio], got {list(self.rope_solref)}")
 
 def _payload_inertial(spec: mujoco.MjSpec, payload: float) -> None:
     """Merge the payload box into the frame's explicit inertial (parallel-axis theorem).
