@@ -228,7 +228,8 @@ def _plot(cal: dict, out_dir: Path) -> Path:
         mu = [r["mu"] for r in sel]
         ax[0].plot(mu, [r["yaw_rate_ratio"] for r in sel], "o-", label=f"v={v}, ω={w}")
         ax[1].plot(mu, [r["chi"] for r in sel], "o", label=f"v={v}, ω={w}")
-    mg = np.linspace(*cal["mu_range"], 100)
+    mu_lo, mu_hi = cal["mu_range"]
+    mg = np.linspace(mu_lo, mu_hi, 100)
     ax[1].plot(mg, np.polyval(cal["chi_poly"], mg), "k-", label="quadratic fit")
     ax[0].set(xlabel="floor μ", ylabel="yaw-rate ratio ω_a/ω (ideal track)")
     ax[1].set(xlabel="floor μ", ylabel="effective-track factor χ")

@@ -17,10 +17,12 @@ def make_reference(cfg: ScenarioConfig) -> Reference:
     r = cfg.reference
     if r.kind == "waypoints":  # starts and ends at rest by its own speed profile
         return WaypointPath(r.waypoints, r.speed, r.accel, r.lat_accel)
+    cx, cy = r.center
+    ref: Reference
     if r.kind == "circle":
-        ref = Circle(r.radius, r.speed, tuple(r.center), r.phase)
+        ref = Circle(r.radius, r.speed, (cx, cy), r.phase)
     else:
-        ref = Lemniscate(r.size, r.speed, tuple(r.center), r.phase)
+        ref = Lemniscate(r.size, r.speed, (cx, cy), r.phase)
     return Ramped(ref, r.ramp) if r.ramp > 0 else ref
 
 

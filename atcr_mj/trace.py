@@ -38,6 +38,9 @@ class Trace:
     fault_times: list[float | None] = field(default_factory=list)
     lengths: Array | None = None
     meta: dict = field(default_factory=dict)
+    # buffer shape of a trace being recorded (set by allocate(), read by put())
+    _K: int = field(default=0, init=False, repr=False, compare=False)
+    _n: int = field(default=0, init=False, repr=False, compare=False)
 
     @property
     def fault(self) -> str | None:
@@ -102,7 +105,11 @@ class Trace:
         arrays = {k: v[:, 0] for k, v in self.data.items()}
         arrays["q_ref"] = self.q_ref[:, 0]
         arrays["margin"] = self.margin[:, 0]
-        atomic_write(path, lambda f: np.savez_compressed(f, t=self.t, **arrays))
+        # ignore: numpy's stubs (since savez_compressed got a keyword-only allow_pickle:
+        # bool, after 2.1) make mypy match **arrays against it; no key is "allow_pickle",
+        # and passing allow_pickle=True would store an array of that name on numpy <= 2.1
+        atomic_write(path, lambda f: np.savez_compressed(
+            f, t=self.t, **arrays))  # type: ignore[arg-type]
 
     @classmethod
     def load(cls, path: str | Path) -> Trace:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import time
+from typing import TypedDict
 
 import numpy as np
 
@@ -15,7 +16,15 @@ Array = np.ndarray
 
 SCENARIO = "tow_circle"
 MU_RANGE = (0.3, 0.9)
-DEFAULTS = {"nsim": 32, "seconds": 4.0, "repeats": 3}
+
+
+class BenchDefaults(TypedDict):
+    nsim: int
+    seconds: float
+    repeats: int
+
+
+DEFAULTS: BenchDefaults = {"nsim": 32, "seconds": 4.0, "repeats": 3}
 U_CONST = (0.6, 0.2)  # the tow circle's steady (v, ω): R = 3 m at 0.6 m/s
 TARGETS = {"closed_loop_over_bare": ("<=", 1.10), "naive_over_closed_loop": (">=", 1.8),
            "thread_speedup": (">=", 1.8), "single_run_overhead": ("<=", 1.5)}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import statistics
+from typing import TypedDict
 
 from .common import (
     DEFAULTS,
@@ -18,6 +19,22 @@ from .common import (
 from .loops import bare_batch, bare_mj_step, harness
 from .naive import naive_loop
 from .rendering import render_fps
+
+
+class _TimingBase(TypedDict):
+    loop_s: list[float]
+    setup_s: list[float]
+    loop_cpu_s: list[float]
+    median_loop_s: float
+    median_setup_s: float
+    median_loop_cpu_s: float
+    min_loop_s: float
+
+
+class Timing(_TimingBase, total=False):
+    """The timings of one measurement over the repeats (``diverged``: closed loops only)."""
+
+    diverged: int
 
 
 def _median(xs: list[float]) -> float:
@@ -68,7 +85,7 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
             runs[name].append(res)
             say(f"rep {r + 1}/{repeats} {name:<20} loop {res['loop']:7.3f} s  "
                 f"cpu {res['loop_cpu']:7.3f} s  setup {res['setup']:6.3f} s")
-    timings = {}
+    timings: dict[str, Timing] = {}
     for name, rs in runs.items():
         loops, setups, cpus = ([x[k] for x in rs] for k in ("loop", "setup", "loop_cpu"))
         timings[name] = {"loop_s": loops, "setup_s": setups, "loop_cpu_s": cpus,

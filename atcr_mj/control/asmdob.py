@@ -93,6 +93,7 @@ class ASMDOB:
         self.s = np.zeros((n, 3))
         self._theta = q0[:, 2].astype(float).copy()
         self._started = False
+        self._switch: Array  # (k_s + β̂) sgn(s) of the last tick, set by update()
 
     def _mu(self, sigma: Array) -> Array:
         c = self.cfg

@@ -42,6 +42,6 @@ def unicycle_rhs(q: Array, u: Array, d: Array) -> Array:
     return T_times_u(q[..., 2], u) + d
 
 
-def unwrap_towards(angle: Array, previous: Array) -> Array:
+def unwrap_towards(angle: Array, previous: Array | float) -> Array:
     """Return ``angle + 2πk`` closest to ``previous`` (keeps a wrapped angle continuous)."""
     return previous + wrap_angle(angle - previous)

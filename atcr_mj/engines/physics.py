@@ -139,7 +139,7 @@ class PhysicsPlant:
         self.kp = np.array([[c.robot.speed_kp] for c in self.params])
         self.ki = np.array([[c.robot.speed_ki] for c in self.params])
         self.floor_ids = np.asarray(info.floor_geom_ids)
-        self._mu_now = [None] * self.n
+        self._mu_now: list[Array | None] = [None] * self.n
         # friction schedule: write every floor's μ once, then only at each run's step time
         self._mu_pending = list(range(self.n))
         self.alive = np.ones(self.n, dtype=bool)
@@ -192,7 +192,8 @@ class PhysicsPlant:
         for i in self._mu_pending:  # the floor friction schedule, written only when it changes
             fc = self.params[i].floor
             mu = floor_friction_at(float(self.state["time"][i]), fc, self.scenes[i].info.floor_mu)
-            if self._mu_now[i] is None or not np.array_equal(mu, self._mu_now[i]):
+            mu_now = self._mu_now[i]
+            if mu_now is None or not np.array_equal(mu, mu_now):
                 self.stepper.set_friction(int(i), self.floor_ids, mu)
                 self._mu_now[i] = mu
             if fc.mu_step_time >= 0 and self.state["time"][i] < fc.mu_step_time:
@@ -249,19 +250,19 @@ class PhysicsPlant:
         suspect = self.alive & (~finite | warned | (zz < 0.5) | (s["base_xpos"][:, 2] > 0.5))
         for i in np.nonzero(suspect)[0]:
             if not finite[i]:
-                self._kill(i, "non-finite state")
+                self._kill(int(i), "non-finite state")
                 continue
             for w, text in WARNINGS.items():
                 if grew[i, w] > 0:
                     where = _WARNING_INFO.get(w, "info")
-                    self._kill(i, f"MuJoCo warning: {text} ({where} "
-                                  f"{int(s['warning_info'][i, w])})")
+                    self._kill(int(i), f"MuJoCo warning: {text} ({where} "
+                                       f"{int(s['warning_info'][i, w])})")
                     break
             if not self.alive[i]:
                 continue
             if zz[i] < 0.5:
                 tilt = np.degrees(np.arccos(np.clip(zz[i], -1, 1)))
-                self._kill(i, f"robot flipped (base tilt {tilt:.0f} deg)")
+                self._kill(int(i), f"robot flipped (base tilt {tilt:.0f} deg)")
             elif s["base_xpos"][i, 2] > 0.5:
-                self._kill(i, "robot left the floor")
+                self._kill(int(i), "robot left the floor")
         return list(self.faults)

@@ -23,6 +23,7 @@ from .plot_common import (
     finite_range,
     funnel_bound,
     method_color,
+    need0,
     run0,
     save,
 )
@@ -73,9 +74,9 @@ def _fig2(runs, colors, scen, path: Path) -> Path:
     if ref is not None:
         ax.plot(ref[1][:, 0], ref[1][:, 1], "k--", lw=1.4, label="reference")
     for lab, (tr, _) in runs.items():
-        q = run0(tr, "q")
+        q = need0(tr, "q")
         ax.plot(q[:, 0], q[:, 1], color=colors[lab], lw=1.2, label=lab, zorder=_z(runs, lab))
-    starts = [run0(tr, "q")[0] for tr, _ in runs.values() if len(tr.t)]
+    starts = [need0(tr, "q")[0] for tr, _ in runs.values() if len(tr.t)]
     if starts:
         ax.plot(starts[0][0], starts[0][1], "o", color="k", ms=6, label="start")
     ax.set_aspect("equal", adjustable="datalim")
@@ -109,7 +110,7 @@ def _fig3(runs, colors, scen, path: Path) -> Path:
                     and (d.shape != d0.shape or not np.allclose(d, d0, equal_nan=True))):
                 lines.append((tr.t, d[:, i], dict(color=colors[lab], ls=":", lw=1.0,
                                                   label=f"d ({lab})")))
-            lines.append((tr.t, run0(tr, "d_hat")[:, i],
+            lines.append((tr.t, need0(tr, "d_hat")[:, i],
                           dict(color=colors[lab], lw=1.1, label=rf"$\hat d$ {lab}")))
         for t, y, kw in lines:
             ax.plot(t, y, **kw)
@@ -160,7 +161,7 @@ def _fig4(runs, colors, scen, path: Path) -> Path:
         if ref is not None:
             ax.plot(ref[0], ref[1][:, i], "k--", lw=1.3, label="reference")
         for lab, (tr, _) in runs.items():
-            ax.plot(tr.t, run0(tr, "q")[:, i], color=colors[lab], lw=1.0, label=lab,
+            ax.plot(tr.t, need0(tr, "q")[:, i], color=colors[lab], lw=1.0, label=lab,
                     zorder=_z(runs, lab))
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
@@ -187,7 +188,7 @@ def _fig5(runs, colors, scen, path: Path) -> Path:
     fig, axs = plt.subplots(2, 1, figsize=FIGSIZE, sharex=True)
     for i, ax in enumerate(axs):
         for lab, (tr, _) in runs.items():
-            ax.plot(tr.t, run0(tr, "e")[:, i], color=colors[lab], lw=1.0, label=lab,
+            ax.plot(tr.t, need0(tr, "e")[:, i], color=colors[lab], lw=1.0, label=lab,
                     zorder=_z(runs, lab))
         ax.axhline(0, color="0.5", lw=0.5)
         ax.set_ylabel(ERR_LABELS[i])
@@ -206,7 +207,7 @@ def _fig6(runs, colors, scen, path: Path) -> Path:
     for i, ax in enumerate(axs):
         data = []
         for tr, _ in runs.values():
-            a = np.abs(run0(tr, "e")[:, i])
+            a = np.abs(need0(tr, "e")[:, i])
             a = a[np.isfinite(a)]
             data.append(np.maximum(a, 1e-9) if a.size else np.array([np.nan]))
         bp = ax.boxplot(data, positions=pos, widths=0.6, patch_artist=True,
@@ -236,7 +237,7 @@ def _fig7(runs, colors, scen, path: Path) -> Path:
     for i, ax in enumerate(axs):
         lows = []
         for j, (lab, (tr, _)) in enumerate(runs.items()):
-            a = np.abs(run0(tr, "e")[:, i])
+            a = np.abs(need0(tr, "e")[:, i])
             b = bounds[lab][:, i]
             ax.plot(tr.t, np.maximum(a, 1e-12), color=colors[lab], lw=0.9, label=lab,
                     zorder=_z(runs, lab))

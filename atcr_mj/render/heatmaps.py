@@ -98,7 +98,7 @@ def heatmap(spec: dict, rows: list[dict], method: str, path: Path) -> None:
             if a.size <= 400:
                 for (j, i), v in np.ndenumerate(a):
                     if np.isfinite(v):
-                        dark = name != "held" and v > 0 and im.norm(v) > 0.6
+                        dark = name != "held" and v > 0 and np.asarray(im.norm(v)) > 0.6
                         ax.text(i, j, f"{v:.2f}" if name == "held" else _short(v),
                                 ha="center", va="center", fontsize=7,
                                 color="white" if dark else "black")

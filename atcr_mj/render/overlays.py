@@ -77,7 +77,8 @@ def overlay_text(name: str, t: float, u: np.ndarray, e: np.ndarray,
         (f"funnel usage {100 * ratio:.0f} %" if np.isfinite(ratio) else "funnel usage n/a"),
     ]
     white = (255, 255, 255)
-    fc = tuple(int(255 * c) for c in funnel_color(ratio)[:3])
+    red, green, blue, _ = funnel_color(ratio)
+    fc = (int(255 * red), int(255 * green), int(255 * blue))
     return lines, [white, white, white, white, fc]
 
 

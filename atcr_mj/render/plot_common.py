@@ -62,6 +62,15 @@ def run0(trace: Trace, name: str) -> Array | None:
     return arr[:, 0] if arr.ndim >= 2 else arr
 
 
+def need0(trace: Trace, name: str) -> Array:
+    """Run 0 of ``trace[name]`` for a series the figure cannot do without (``KeyError``
+    if the trace does not have it)."""
+    arr = run0(trace, name)
+    if arr is None:
+        raise KeyError(name)
+    return arr
+
+
 def funnel_bound(trace: Trace) -> Array:
     """``ε ρ`` of run 0 as ``(K, 3)`` (broadcast if it was stored per axis only)."""
     b = run0(trace, "bound")

@@ -8,7 +8,7 @@ when absent.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -23,9 +23,13 @@ from .plot_common import (
     Array,
     finite_range,
     funnel_bound,
+    need0,
     run0,
     save,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
 
 
 def _title(cfg: Any, what: str) -> str:
@@ -86,8 +90,8 @@ def run_figures(trace: Trace, cfg: Any, out: Path) -> list[Path]:
 
 def _sensing(trace: Trace, cfg: Any, path: Path) -> Path:
     """Localisation error ``q̂ − q`` per axis against the estimator's own ±2σ."""
-    t, dq = trace.t, run0(trace, "q_est") - run0(trace, "q")
-    std = np.sqrt(np.maximum(np.diagonal(run0(trace, "q_est_cov"), axis1=1, axis2=2), 0.0))
+    t, dq = trace.t, need0(trace, "q_est") - need0(trace, "q")
+    std = np.sqrt(np.maximum(np.diagonal(need0(trace, "q_est_cov"), axis1=1, axis2=2), 0.0))
     fig, axs = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
     for i, (ax, name) in enumerate(zip(axs, ("x (m)", "y (m)", r"$\theta$ (rad)"),
                                        strict=True)):
@@ -110,7 +114,7 @@ def _finish(fig, axs, cfg: Any, trace: Trace, title: str, path: Path) -> Path:
 
 
 def _hitch(trace: Trace, cfg: Any, path: Path) -> Path:
-    t, f = trace.t, run0(trace, "hitch_force")
+    t, f = trace.t, need0(trace, "hitch_force")
     fig, ax = plt.subplots(1, 1, figsize=(FIGSIZE[0], FIGSIZE[1] / 2))
     ax.plot(t, f, color="tab:brown", lw=0.9)
     ax.set(xlabel="t (s)", ylabel="hitch force (N)")
@@ -123,7 +127,7 @@ def _hitch(trace: Trace, cfg: Any, path: Path) -> Path:
 
 
 def _trajectory(trace: Trace, cfg: Any, path: Path) -> Path:
-    q, p_ref = run0(trace, "q"), run0(trace, "p_ref")
+    q, p_ref = need0(trace, "q"), run0(trace, "p_ref")
     fig, ax = plt.subplots(figsize=FIGSIZE)
     if p_ref is not None:
         ax.plot(p_ref[:, 0], p_ref[:, 1], "k--", lw=1.2, label="reference")
@@ -148,7 +152,7 @@ def _trajectory(trace: Trace, cfg: Any, path: Path) -> Path:
 
 
 def _errors_funnel(trace: Trace, cfg: Any, path: Path) -> Path:
-    t, e, b = trace.t, run0(trace, "e"), funnel_bound(trace)
+    t, e, b = trace.t, need0(trace, "e"), funnel_bound(trace)
     fig, axs = plt.subplots(3, 2, figsize=FIGSIZE, sharex="col",
                             gridspec_kw={"width_ratios": [3, 2]})
     t_mid = t[0] + 0.5 * (t[-1] - t[0]) if len(t) else 0.0
@@ -178,7 +182,8 @@ def _errors_funnel(trace: Trace, cfg: Any, path: Path) -> Path:
                        transform=axs[i, 0].transAxes, ha="right", va="bottom", fontsize=7,
                        color=VIOLATION if n_v else "0.3",
                        bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
-    handles, labels = {}, {}
+    handles: dict[str, Artist] = {}
+    labels: dict[str, str] = {}
     for ax in axs[:, 0]:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)

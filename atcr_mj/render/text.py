@@ -19,7 +19,7 @@ MINUS = "\u2212"  # typographic minus: as wide as '+', unlike the hyphen
 
 
 @functools.lru_cache(maxsize=8)
-def font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+def font(size: int) -> ImageFont.FreeTypeFont:
     """The overlay font at ``size`` px (cached)."""
     import matplotlib
 
@@ -27,7 +27,10 @@ def font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
     try:
         return ImageFont.truetype(str(path), size)
     except OSError:  # pragma: no cover - matplotlib without its fonts
-        return ImageFont.load_default(size=size)
+        default = ImageFont.load_default(size=size)
+        if not isinstance(default, ImageFont.FreeTypeFont):  # bitmap font: no getmetrics()
+            raise RuntimeError("text overlays need Pillow with FreeType") from None
+        return default
 
 
 def text_size(height: int) -> int:

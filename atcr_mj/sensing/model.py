@@ -93,6 +93,7 @@ class Sensing:
                 s0[:, :3] = self._q0
                 self.ekf.reset(k, s0, self._P0)
             else:
+                assert r.v is not None and r.gyro is not None  # not the first tick
                 self.ekf.predict(r.v, r.gyro)
             self._k = k
             if r.fix is not None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import IO
 
 from ..errors import ConfigError
 from ..trace import atomic_write
@@ -77,18 +78,19 @@ class Lock:
     """An exclusive ``flock`` on a file (released by the OS if the process dies)."""
 
     def __init__(self, path: Path) -> None:
-        self.path, self.f = path, None
+        self.path = path
+        self.f: IO[str] | None = None
 
     def __enter__(self) -> Lock:
         try:
             import fcntl
         except ImportError:  # not POSIX: no locking
             return self
-        self.f = open(self.path, "w")  # noqa: SIM115
+        self.f = f = open(self.path, "w")  # noqa: SIM115
         try:
-            fcntl.flock(self.f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            self.f.close()
+            f.close()
             raise ConfigError("--out", f"another sweep is writing to {self.path.parent}") from None
         return self
 

@@ -118,7 +118,8 @@ def tile_floor(size: float, base_mu: float, patches: list[Rect]) -> list[tuple[R
     tiles: list[tuple[Rect, int]] = []
     for j in range(len(ys) - 1):
         yc = (ys[j] + ys[j + 1]) / 2
-        run_start, run_label = xs[0], None
+        run_start = xs[0]
+        run_label: int | None = None
         for i in range(len(xs) - 1):
             xc = (xs[i] + xs[i + 1]) / 2
             label = next(
@@ -129,6 +130,7 @@ def tile_floor(size: float, base_mu: float, patches: list[Rect]) -> list[tuple[R
                 tiles.append(((run_start, ys[j], xs[i], ys[j + 1], mu), run_label))
                 run_start = xs[i]
             run_label = label
+        assert run_label is not None  # size > 0: every band has a cell
         mu = base_mu if run_label < 0 else patches[run_label][4]
         tiles.append(((run_start, ys[j], xs[-1], ys[j + 1], mu), run_label))
     return tiles

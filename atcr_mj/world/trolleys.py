@@ -277,11 +277,11 @@ def trolley_parts_mass() -> float:
 
     def geom_mass(g: ET.Element, cls: str) -> float:
         if "mass" in g.attrib:
-            return float(g.get("mass"))
+            return float(g.attrib["mass"])
         for d in chains.get(g.get("class", cls), []):
             dg = d.find("geom")
             if dg is not None and "mass" in dg.attrib:
-                return float(dg.get("mass"))
+                return float(dg.attrib["mass"])
         raise ValueError(f"trolley.xml: geom {g.get('name', '?')} has no explicit mass")
 
     total = 0.0
