@@ -30,11 +30,13 @@ def make_funnel(cfg: ScenarioConfig) -> Funnel:
     return Funnel(cfg.funnel)
 
 
-def make_observer(cfg: ScenarioConfig) -> Observer:
+def make_observer(cfg: ScenarioConfig, h: float | None = None) -> Observer:
+    """The configured observer at period ``h`` (default: the control period)."""
+    h = cfg.h if h is None else h
     if cfg.observer == "asmdob":
-        return ASMDOB(cfg.asmdob, cfg.h)
+        return ASMDOB(cfg.asmdob, h)
     if cfg.observer == "eso":
-        return ESO(cfg.eso, cfg.h)
+        return ESO(cfg.eso, h)
     return NoObserver()
 
 

@@ -25,6 +25,7 @@ from .engines.base import closed_loop
 from .engines.kinematic import KinematicPlant
 from .errors import ConfigError
 from .factory import make_controller, make_funnel, make_observer, make_reference
+from .feasibility import feasible_rho_inf
 from .jsonsafe import plain
 from .sensing import Sensing
 from .trace import Trace, atomic_write
@@ -70,16 +71,28 @@ def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
     """The closed loop of ``cfgs`` on ``plant``: one controller, observer, reference and
     funnel built from ``cfgs[0]`` (they share them), each run starting at its own ``q(0)``."""
     c0 = cfgs[0]
+    m = observer_substeps(c0)
     reference, funnel = make_reference(c0), make_funnel(c0)
-    controller, observer = make_controller(c0, funnel), make_observer(c0)
+    controller, observer = make_controller(c0, funnel), make_observer(c0, c0.h / m)
     q0 = np.concatenate([initial_state(c, controller, reference) for c in cfgs])
 
     def make_sensing(p) -> Sensing:  # after the plant's reset: it knows its wheel radius
-        return Sensing(c0.sensing, c0.h, getattr(p, "wheel_radius", 0.0),
+        return Sensing(c0.sensing, c0.h / m, getattr(p, "wheel_radius", 0.0),
                        [c.seed for c in cfgs])
 
     return closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h, q0,
-                       make_sensing, progress=progress)
+                       make_sensing, progress=progress, obs_substeps=m)
+
+
+def observer_substeps(cfg: ScenarioConfig) -> int:
+    """Observer updates per control period: 1, or the plant steps in it (``physics``)."""
+    if cfg.observer_rate == "control":
+        return 1
+    if cfg.engine == "kinematic":
+        return int(round(cfg.h / cfg.plant_dt))
+    from .world.robot import physics_dt
+
+    return int(round(cfg.h / physics_dt()))
 
 
 def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
@@ -174,6 +187,9 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
 
 def evaluate(cfg: ScenarioConfig, trace: Trace, wall_time: float) -> dict:
     m = metrics_mod.compute(trace, cfg.steady_from, cfg.settle_tol)
+    feasible = feasible_rho_inf(trace, cfg)
+    if feasible is not None:  # the paper's PPC: the tightest ρ∞ its observer error allows
+        m["funnel"].update(feasible)
     result = {
         "scenario": cfg.name,
         "engine": cfg.engine,

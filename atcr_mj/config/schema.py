@@ -43,6 +43,7 @@ from .video import VideoConfig
 ENGINES = ("kinematic", "mujoco", "batch")
 CONTROLLERS = ("ppc", "smc", "pid")
 OBSERVERS = ("asmdob", "eso", "none")
+OBSERVER_RATES = ("control", "physics")
 REFERENCES = ("circle", "lemniscate", "waypoints")
 DEFAULT_CONTROL_DT = {"kinematic": 1e-3, "mujoco": 1e-2, "batch": 1e-2}
 
@@ -120,6 +121,12 @@ class ScenarioConfig:
     engine: str = field(default="kinematic", metadata={"help": "kinematic | mujoco | batch"})
     controller: str = field(default="ppc", metadata={"help": "ppc | smc | pid"})
     observer: str = field(default="asmdob", metadata={"help": "asmdob | eso | none"})
+    observer_rate: str = field(
+        default="control",
+        metadata={"help": "control | physics: the observer (and the sensing model) update at "
+                  "the control period, or at every plant step inside it (physics: 2 ms; "
+                  "kinematic: plant_dt) with the input held"},
+    )
     duration: float = field(default=10.0, metadata={"help": "simulated time (s)"})
     seed: int = field(default=0, metadata={"help": "seed of all noise"})
     control_dt: float = field(

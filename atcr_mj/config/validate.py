@@ -28,7 +28,7 @@ from ..checks import choice, positive
 from ..errors import ConfigError
 from ..world.robot import physics_dt
 from ..world.trolleys import trolley_parts_mass
-from .schema import CONTROLLERS, ENGINES, OBSERVERS, ScenarioConfig, leaves
+from .schema import CONTROLLERS, ENGINES, OBSERVER_RATES, OBSERVERS, ScenarioConfig, leaves
 
 # Leaves that may hold these non-finite values (everything else must be a finite number).
 _INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
@@ -121,6 +121,7 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     choice("engine", cfg.engine, ENGINES)
     choice("controller", cfg.controller, CONTROLLERS)
     choice("observer", cfg.observer, OBSERVERS)
+    choice("observer_rate", cfg.observer_rate, OBSERVER_RATES)
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
         raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
     _finite(cfg)

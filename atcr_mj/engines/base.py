@@ -75,11 +75,16 @@ def closed_loop(
     q0: Array,
     make_sensing: Callable[[Plant], Sensing],
     progress: bool = False,
+    obs_substeps: int = 1,
 ) -> Trace:
     """Run the loop above for ``round(duration / h)`` periods and return the trace.
 
     ``make_sensing(plant)`` builds the sensing model once the plant is reset (it may need
-    the plant's geometry, e.g. the wheel radius).
+    the plant's geometry, e.g. the wheel radius). With ``obs_substeps = M > 1`` the plant
+    advances in ``M`` steps of ``h/M`` per control period and the sensing model and the
+    observer update at each of them (``observer_rate = physics``); the controller still
+    runs at ``h`` with the input held, and ``d_true`` of the period is the mean of its ``M``
+    sub-period values. Sensing and observer must then be built for ``h/M``.
     """
     K = int(round(duration / h))
     n = q0.shape[0]
@@ -101,6 +106,7 @@ def closed_loop(
     rho = np.array([funnel.rho(t) for t in times])
     bound = funnel.eps * rho
     alive = np.ones(n, dtype=bool)
+    d_period: Array | None = None  # d_true of the period, when sub-stepped
     for k in range(K + 1):
         t = times[k]
         bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(truth["q"]), axis=1))
@@ -118,22 +124,29 @@ def closed_loop(
             v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=true_error(truth["q"], ref,
                                                                            out.phi),
             e_est=out.e, q_est_cov=sensing.covariance, u=out.u,
-            u_applied=u_app, d_true=plant.d_true(t), d_hat=d_hat,
+            u_applied=u_app, d_true=plant.d_true(t) if d_period is None else d_period,
+            d_hat=d_hat,
             rho=rho[k], bound=bound[k], extras=plant.extras(),
         )
         if bar is not None:
             bar.update(1)
         if k == K:
             break
-        plant.advance(h)
-        msgs = plant.fault()
-        for i in np.nonzero(alive)[0]:
-            if msgs[i] is not None:
-                faults[i], length[i], alive[i] = msgs[i], k + 1, False
-        if not alive.any():
-            break
-        truth = plant.truth()
-        q = sensing.update(k + 1, truth)
+        if obs_substeps == 1:
+            plant.advance(h)
+            msgs = plant.fault()
+            for i in np.nonzero(alive)[0]:
+                if msgs[i] is not None:
+                    faults[i], length[i], alive[i] = msgs[i], k + 1, False
+            if not alive.any():
+                break
+            truth = plant.truth()
+            q = sensing.update(k + 1, truth)
+        else:
+            truth, q, d_period = _substeps(plant, sensing, observer, u_app, h, obs_substeps,
+                                           k, alive, faults, length)
+            if not alive.any():
+                break
     if bar is not None:
         bar.close()
     trace = rec.truncate(int(length.max()))
@@ -141,6 +154,30 @@ def closed_loop(
     trace.faults = faults
     trace.fault_times = [float(length[i] * h) if faults[i] else None for i in range(n)]
     return trace
+
+
+def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, h: float,
+              m: int, k: int, alive: Array, faults: list, length: Array
+              ) -> tuple[dict[str, Array], Array, Array]:
+    """One control period as ``m`` sub-steps, sensing and observer at each (``u`` held).
+
+    The observer's last update of the period happens at the next control tick, as in the
+    single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
+    ``m`` sub-ticks (physics: exactly the period mean; kinematic: the mean of the injected
+    ``d_v`` at the sub-ticks, where the single-rate loop records ``d_v(t_k)``)."""
+    d_sum = np.zeros((len(u_app), 3))
+    for j in range(m):
+        plant.advance(h / m)
+        d_sum += plant.d_true((k + (j + 1) / m) * h)
+        msgs = plant.fault()
+        for i in np.nonzero(alive)[0]:
+            if msgs[i] is not None:
+                faults[i], length[i], alive[i] = msgs[i], k + 1, False
+        truth = plant.truth()
+        q = sensing.update(k * m + j + 1, truth)
+        if j < m - 1:
+            observer.update(np.where(np.isfinite(q), q, 0.0), u_app)
+    return truth, q, d_sum / m
 
 
 def true_error(q: Array, ref: RefSample, phi: Array) -> Array:

@@ -124,6 +124,7 @@ class PhysicsPlant:
             raise ConfigError("control_dt", f"must be a whole multiple of the physics step "
                               f"{dt} s, got {cfg.h}")
         self.substeps = int(round(ratio))
+        self.dt = dt
         base = info.base_body_id
         self.stepper = (BatchStepper(scenes, base, self.nthread) if self.stepper_kind == "batch"
                         else DataStepper(scenes, base))
@@ -200,7 +201,8 @@ class PhysicsPlant:
                 pending.append(i)  # its step is still to come
         self._mu_pending = pending
         q0, u = self.q_true, self.u_app  # the input that acts over this period
-        errors = self.stepper.step(ids, self.substeps)
+        nstep = self.substeps if h == self.params[0].h else max(1, int(round(h / self.dt)))
+        errors = self.stepper.step(ids, nstep)
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()
