@@ -24,6 +24,11 @@ boundary (it peaks at ``r ≈ 0.65``). Clipping at 0.999 leaves almost no author
 back after an exit; at 0.95 the correction stays at about 30 % of its peak. Inside
 ``|r| < r_max`` the transform is exact. ``margin_i = 1 − |e_i| / (ε_i ρ_i)`` is 1 on the
 funnel's centre line, 0 on its boundary and negative outside.
+
+The same policy serves ``ppc.form = barrier`` (docs/barrier-ppc.md), whose correction
+``ε_i ρ_i k1 artanh r_i`` grows without bound towards the boundary: the clip caps it at
+``η = artanh r_max`` (1.83) and its slope ``k1 / (1 − r²)`` at ``10.3 k1``, so the barrier holds
+for estimate errors up to ``ε_i ρ_i H(artanh r_max)``, not for any bound.
 """
 
 from __future__ import annotations

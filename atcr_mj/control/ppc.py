@@ -26,6 +26,28 @@ Errata and choices (README, "Deviations"):
   previous command, held; first tick: the nominal loop ``ė = Λ⁻¹[−Φ − H]``), unless
   ``e_dot`` is given. ``|η|^(p−1)`` in ``H'`` is floored at ``eta_floor``.
 * Funnel exit: the funnel's ``saturate`` policy; outputs stay finite.
+
+Option ``ppc.form = barrier`` (a deviation of the harness, not of the paper; derivation in
+``docs/barrier-ppc.md``). The paper's laws premultiply the feedback ``H`` by
+``Λ_i⁻¹ = ε_i ρ_i (1 − r_i²)``, so the correction vanishes at the funnel boundary and the
+funnel holds only while ``|d̃_i| ≲ 0.45 k1 ε_i ρ_i``. The barrier form keeps the paper's
+feed-forward ``−Λ_i⁻¹ φ_i = ρ̇_i e_i / ρ_i`` and drops the factor ``(1 − r_i²)`` from the
+feedback::
+
+    m_i = ẋ_d,i − d̂_i + ρ̇_i e_i / ρ_i − ε_i ρ_i H_i(η_i),                 i = 1, 2
+    ω   = φ̇ − d̂_3 + ρ̇_3 e_3 / ρ_3 − ε_3 ρ_3 H_3(η_3),
+
+so that ``η̇_i = Λ_i (d̃_i − ε_i ρ_i H_i(η_i))`` and ``|η_i| ≤ max(|η_i(0)|, sup|d̃_i| /
+(k1 ε_i ρ_i∞))``: ``|e_i| < ε_i ρ_i`` for any bounded ``d̃`` in continuous time without input
+limits (with the exit clip below: for ``|d̃_i| < ε_i ρ_i H(artanh r_max)``, ≈ 4× the paper
+form's bound). Near the centre line (``r → 0``) it is the paper's law to first order. Its
+analytic ``ṁ``::
+
+    ṁ_i = ẍ_d,i + d/dt(ρ̇ e/ρ) − ε ρ̇ H − ε ρ H'(η) η̇ − d̂̇_i,   η̇_i = φ_i + Λ_i ė_i,
+
+with the same ``ė`` as above (first tick: the barrier loop's nominal
+``ė = ρ̇ e/ρ − ερ H``). The exit policy is the same: ``r`` clipped to ``±r_max`` (then
+``η̇ = 0``), so ``η ≤ artanh r_max`` and every term stays finite.
 """
 
 from __future__ import annotations
@@ -43,6 +65,8 @@ from .switching import d_sgn, d_sgn_pow, sgn, sgn_pow
 
 Array = np.ndarray
 
+PPC_FORMS = ("paper", "barrier")
+
 
 @dataclass
 class PPCConfig:
@@ -59,6 +83,10 @@ class PPCConfig:
     phi_dot: str = field(default="analytic", metadata={"help": "analytic | filter"})
     phi_dot_tau: float = field(default=0.02, metadata={"help": "filter time constant (s)"})
     eta_floor: float = field(default=1e-3, metadata={"help": "floor of |eta| in d sgn^p"})
+    form: str = field(default="paper", metadata={
+        "help": "paper (eqs. 30, 34: feedback times Lambda^-1, vanishes at the funnel "
+                "boundary) | barrier (feedback times eps*rho: the funnel is invariant for "
+                "any bounded estimate error; a harness option, docs/barrier-ppc.md)"})
 
     def __post_init__(self) -> None:
         self.check()
@@ -70,6 +98,7 @@ class PPCConfig:
             nonneg(prefix + name, getattr(self, name))
         open_unit(prefix + "p", self.p)
         choice(prefix + "phi_dot", self.phi_dot, PHI_DOT_MODES)
+        choice(prefix + "form", self.form, PPC_FORMS)
 
 
 def _H(eta: Array, k1: Array, k2: Array, k3: Array, p: float, delta: float) -> Array:
@@ -114,6 +143,8 @@ class PPC:
         k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
         eta, Lam, Phi = fs.eta, fs.Lambda, fs.Phi
         H = _H(eta, k1, k2, k3, c.p, c.delta)
+        if c.form == "barrier":
+            return self._planar_barrier(t, fs, H, ref, d_hat, d_hat_dot, e_dot)
         m = ref.v + (-Phi - H) / Lam - d_hat[:, :2]
         # analytic derivative along the nominal loop (identities inside the funnel)
         eps, rho = F.eps[:2], fs.rho
@@ -130,6 +161,33 @@ class PPC:
         m_dot = ref.a + d_ff - L_dot * H - L * H_dot - d_hat_dot[:, :2]
         return m, m_dot, fs
 
+    def _planar_barrier(
+        self,
+        t: float,
+        fs: FunnelState,
+        H: Array,
+        ref: RefSample,
+        d_hat: Array,
+        d_hat_dot: Array,
+        e_dot: Array | None,
+    ) -> tuple[Array, Array, FunnelState]:
+        """Step 1 of the barrier form: ``m = ẋ_d − d̂ + ρ̇ e/ρ − ερ H(η)`` and ``ṁ``."""
+        c, F = self.cfg, self.funnel
+        k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
+        eps, rho = F.eps[:2], fs.rho
+        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot(t)[:2]
+        er = eps * rho
+        ec = fs.r * er  # the error the law sees (clipped to ±r_max ε ρ by the exit policy)
+        ff = rho_dot * ec / rho
+        m = ref.v + ff - er * H - d_hat[:, :2]
+        ed = ff - er * H if e_dot is None else e_dot
+        ed = np.where(fs.clipped, ec * rho_dot / rho, ed)  # clipped: r held, η̇ = 0
+        d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
+        eta_dot = fs.Phi + fs.Lambda * ed
+        H_dot = _dH(fs.eta, k1, k2, k3, c.p, c.delta, c.eta_floor) * eta_dot
+        m_dot = ref.a + d_ff - eps * rho_dot * H - er * H_dot - d_hat_dot[:, :2]
+        return m, m_dot, fs
+
     def __call__(
         self, t: float, q: Array, ref: RefSample, d_hat: Array, d_hat_dot: Array
     ) -> ControlOutput:
@@ -142,6 +200,11 @@ class PPC:
         fs = self.funnel.transform(e[:, 2:], t, slice(2, 3))
         eta3, Lam3, Phi3 = fs.eta[:, 0], fs.Lambda[:, 0], fs.Phi[:, 0]
         H3 = _H(eta3, self.k1[2], self.k2[2], self.k3[2], c.p, c.delta)
-        w = phi_dot - d_hat[:, 2] + (-Phi3 - H3) / Lam3
+        if c.form == "barrier":
+            er3 = self.funnel.eps[2] * fs.rho[0]
+            ec3 = fs.r[:, 0] * er3
+            w = phi_dot - d_hat[:, 2] + fs.rho_dot[0] * ec3 / fs.rho[0] - er3 * H3
+        else:
+            w = phi_dot - d_hat[:, 2] + (-Phi3 - H3) / Lam3
         self.u_prev = np.stack([v, w], axis=1)
         return ControlOutput(np.stack([v, w], axis=1), e, phi, phi_dot, m)
