@@ -20,6 +20,19 @@ All tracking errors are those of the *true* pose ``q`` (the controller sees the 
   With realistic sensing also ``nees_mean`` (the EKF's pose NEES, once a second) and
   ``nees_band95``, the band a consistent filter's mean falls in with 95 % probability.
 * ``hitch_force.{peak,mean}`` — the force of the chain on the robot's hitch (N), physics runs.
+* ``effort`` — the control effort. ``u2_integral`` = ``∫ (v² + ω²) dt`` of the applied
+  command ``u_applied`` (mixed units: m²/s from v, rad²/s from ω, summed as plain numbers),
+  and its two parts ``v2_integral`` (m²/s) and ``w2_integral`` (rad²/s); each tick's command
+  is held over the period to the next tick (zero-order hold, so a constant ``u`` over a run of
+  length ``T`` gives ``u² T``). Physics runs also: ``torque_rms`` — the RMS of the four wheel
+  torques over wheels and ticks (N·m) — and ``motor_energy`` — ``∫ Σ_wheels |τ ω_wheel| dt``
+  (J, trapezoid rule over the ticks' samples): the *mechanical* shaft energy the motors deliver
+  or absorb; copper losses are not included (the config has no motor resistance or torque
+  constant), and braking energy counts as spent (no regeneration).
+* ``smoothness`` — of the commanded ω (``u[:, 1]``): ``omega_tv`` = its total variation
+  ``Σ_k |ω_{k+1} − ω_k|`` (rad/s) and ``mean_abs_domega_dt`` = ``mean_k |ω_{k+1} − ω_k| / h``
+  (rad/s²); physics runs also ``peak_wheel_accel`` = ``max_{k,wheel} |Δω_wheel| / h`` of the
+  measured wheel speeds (rad/s²). ``h`` is the control period (tick spacing).
 * ``status`` — ``diverged`` (the engine reported a fault), else ``funnel_violated``, else
   ``ok``.
 """
@@ -56,6 +69,27 @@ def _nees(trace: Trace, dq: np.ndarray) -> dict:
     m = len(nees)
     return {"nees_mean": float(nees.mean()), "nees_samples": m,
             "nees_band95": [float(chi2.ppf(0.025, 3 * m) / m), float(chi2.ppf(0.975, 3 * m) / m)]}
+
+
+def _effort(trace: Trace) -> tuple[dict, dict]:
+    """``effort`` and ``smoothness`` of run 0 (see the module docstring)."""
+    t = trace.t
+    dt = np.diff(t)
+    u_app = trace["u_applied"][:, 0]
+    held = u_app[:-1] ** 2 * dt[:, None]  # zero-order hold: tick k acts over [t_k, t_{k+1}]
+    v2, w2 = float(held[:, 0].sum()), float(held[:, 1].sum())
+    effort: dict = {"u2_integral": v2 + w2, "v2_integral": v2, "w2_integral": w2}
+    dw = np.abs(np.diff(trace["u"][:, 0, 1]))
+    smooth: dict = {"omega_tv": float(dw.sum()),
+                    "mean_abs_domega_dt": float((dw / dt).mean()) if len(dt) else 0.0}
+    if "torque" in trace.data and "wheel_speed" in trace.data:
+        tau, ws = trace["torque"][:, 0], trace["wheel_speed"][:, 0]
+        power = np.abs(tau * ws).sum(axis=1)  # W, all wheels
+        effort["torque_rms"] = float(np.sqrt(np.mean(tau**2)))
+        effort["motor_energy"] = float(np.sum((power[1:] + power[:-1]) / 2 * dt))
+        smooth["peak_wheel_accel"] = (float((np.abs(np.diff(ws, axis=0)) / dt[:, None]).max())
+                                      if len(dt) else 0.0)
+    return effort, smooth
 
 
 def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
@@ -118,6 +152,7 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
             "yaw_rate_ratio": float(np.median(ratio)) if ratio.size else None,
         }
         out["saturation_fraction"] = float(trace["saturated"][:, 0].mean())
+    out["effort"], out["smoothness"] = _effort(trace)
     if trace.fault:
         status = "diverged"
     elif any_v.any():

@@ -19,31 +19,8 @@ import sys
 import tempfile
 
 from atcr_mj import sweep as sw
+from atcr_mj.pareto import GRIDS  # name: (methods, grid); shared with `atcr-mj pareto`
 
-PPC_ASMDOB, PPC_ESO = [("ppc", "asmdob")], [("ppc", "eso")]
-# name: (methods, grid)
-GRIDS: dict[str, tuple[list[tuple[str, str]], dict[str, list]]] = {
-    "ppc": (PPC_ASMDOB, {"ppc.k1": [2, 5, 10], "ppc.k1_theta": [0, 10, 20],
-                         "ppc.eta_floor": [1e-3, 0.05], "ppc.phi_dot": ["analytic", "filter"]}),
-    "pid": ([("pid", "none")], {"pid.kp": [2, 4, 8, 16], "pid.ki": [1, 4, 8, 16],
-                                "pid.kp_theta": [2, 10, 20]}),
-    "smc": ([("smc", "none")], {"smc.k": [2, 4, 8, 16], "smc.K": [0.1, 0.3, 0.6],
-                                "smc.lam": [0, 1, 2]}),
-    "asmdob": (PPC_ASMDOB, {"asmdob.lambda0": [0.01, 0.02, 0.05], "asmdob.lambda2": [50, 200],
-                            "asmdob.kd": [0.8, 1.2]}),
-    "eso": (PPC_ESO, {"eso.omega_o": [10, 20, 50, 100, 200]}),
-    # heading gain with both observers (the heading funnel needs authority k1_theta·ε·ρ∞
-    # above the φ̇ error that the estimate error d̃ causes, about k1·|d̃|/v)
-    "heading": (PPC_ASMDOB + PPC_ESO, {"ppc.k1_theta": [20, 50, 100]}),
-    # physics (100 Hz, MuJoCo, realistic sensing: the observers see the EKF's estimate, whose
-    # 10 Hz fix corrections they must not amplify) on tune_physics
-    "physics": (PPC_ASMDOB, {"ppc.k1": [1, 2, 4], "ppc.k1_theta": [4, 8],
-                             "asmdob.lambda0": [0.05, 0.2], "asmdob.lambda2": [3, 10],
-                             "asmdob.c1": [5, 20]}),
-    "physics_pid": ([("pid", "none")], {"pid.kp": [1, 2, 4], "pid.ki": [0.5, 1, 2],
-                                        "pid.kp_theta": [2, 4, 8]}),
-    "physics_eso": (PPC_ESO, {"eso.omega_o": [2, 5, 10, 20]}),
-}
 SCENARIO = {"physics": "tune_physics", "physics_pid": "tune_physics",
             "physics_eso": "tune_physics"}
 
