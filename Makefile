@@ -12,8 +12,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q -e '.[dev,ray]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP)  # verify: 128 of the box's 256 default samples, ~3 min on 2 cores
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj compare paper_circle
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj verify tow_circle --samples 128 --out renders/tow_circle/verify-demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .

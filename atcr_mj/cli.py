@@ -59,6 +59,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep.add_arguments(sub.add_parser("sweep", help="parameter sweep on batched physics"))
     bench.add_arguments(sub.add_parser("bench", help="speed of the harness against MuJoCo"))
+    from . import verify
+
+    verify.add_arguments(sub.add_parser("verify", help="the paper's claims over an "
+                                        "uncertainty box (held fractions, Wilson intervals)"))
+    par = sub.add_parser("pareto", help="error against effort over each method's gain grid")
+    par.add_argument("scenario", help="scenario name (see `atcr-mj list`)")
+    par.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/pareto)")
+    par.add_argument("--quick", action="store_true",
+                     help="only the default and one neighbour of each method's grid")
     return p
 
 
@@ -105,10 +114,22 @@ def main(argv: list[str] | None = None) -> int:
                   f"rms {cal['fit_rms']:.3f} -> {args.out / 'calibration.json'}"
                   + (", installed as models/calibration.json" if args.install else ""))
             return EXIT_OK
+        if args.cmd == "verify":
+            from . import verify
+
+            return verify.cli(args)
         if args.cmd in ("sweep", "bench"):
             from . import bench, sweep
 
             return (sweep if args.cmd == "sweep" else bench).cli(args)
+        if args.cmd == "pareto":
+            from .pareto import pareto
+
+            out = args.out or RENDERS / args.scenario / "pareto"
+            pareto(args.scenario, out, quick=args.quick, progress=sys.stderr.isatty())
+            print((out / "pareto.md").read_text())
+            print(f"-> {out}")
+            return EXIT_OK
         cfg = resolve(args)
         if args.help_config:
             print(help_config(cfg))

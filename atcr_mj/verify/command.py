@@ -1,0 +1,133 @@
+"""``atcr-mj verify SCENARIO``: sample the box, run every method per sample, judge the claims.
+
+    atcr-mj verify paper_circle                      # kinematic: the disturbance family
+    atcr-mj verify tow_circle --samples 64 --backend ray
+    atcr-mj verify tow_circle --quick                # 16 short physics samples
+
+:func:`verify` is the Python API (returns the claim results), :func:`add_arguments` fills the
+subparser of :mod:`atcr_mj.cli` and :func:`cli` runs it and prints the main table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import parse_set
+from ..errors import ConfigError
+from ..sweep.grid import parse_methods
+from ..trace import RENDERS, check_out_dir
+from .box import apply, draw, load_box
+from .claims import METHODS, evaluate_claims
+from .report import table_md, write_report
+from .runner import base_config, execute, group_key, plan
+
+
+def sample_info(cfg: Any) -> dict:
+    """A sample's own numbers for the predicates: the x/y ρ∞ and, kinematic, the sup of each
+    injected disturbance channel over the run against ``asmdob.kd`` (the bound the paper's
+    observer gain must dominate, k_d >= max |d_v|)."""
+    info: dict[str, Any] = {"rho_inf_xy": float(min(cfg.funnel.rho_inf[0],
+                                                    cfg.funnel.rho_inf[1]))}
+    if cfg.engine == "kinematic":
+        from ..control.disturbance import Disturbance
+
+        ts = np.linspace(0.0, cfg.duration, int(cfg.duration * 200) + 1)
+        d = Disturbance(cfg.disturbance, 1, cfg.seed, cfg.duration).at(ts)[:, 0]
+        sup = np.abs(d).max(axis=0)
+        info["d_sup"] = [float(v) for v in sup]
+        info["within_bound"] = bool(sup.max() <= cfg.asmdob.kd)
+    return info
+
+
+def verify(scenario: str, samples: int | None = None, duration: float | None = None,
+           quick: bool = False, seed: int = 0, box_path: str | Path | None = None,
+           methods: list[tuple[str, str]] | None = None, fixed: dict[str, Any] | None = None,
+           out: Path | str | None = None, backend: str = "batch", workers: int | None = None,
+           address: str | None = None, nthread: int | None = None, chunk: int = 0,
+           engine: str | None = None, progress: bool = False) -> dict:
+    """Run (or resume) the verification of ``scenario`` into ``out``; returns the claims.json
+    content. ``fixed`` are ``--set`` overrides of every run; ``quick`` takes the box's
+    ``quick`` sample count, duration and steady-state start."""
+    t0 = time.perf_counter()
+    methods = methods or list(METHODS)
+    probe = base_config(scenario, engine, {})
+    setting = "kinematic" if probe.engine == "kinematic" else "physics"
+    box = load_box(box_path, setting, probe)
+    fixed = dict(fixed or {})
+    n = samples if samples is not None else (box.quick.get("samples", 16) if quick
+                                             else box.samples)
+    dur = duration if duration is not None else (box.quick.get("duration", box.duration)
+                                                 if quick else box.duration)
+    fixed.setdefault("duration", dur)
+    if quick and "steady_from" in box.quick:
+        fixed.setdefault("steady_from", box.quick["steady_from"])
+    base = base_config(scenario, engine, fixed)
+    pts = draw(box, base, n, seed, group_key)
+    spec, rows = plan(scenario, engine, box, pts, methods, seed, fixed)
+    out = Path(out) if out is not None else RENDERS / scenario / "verify"
+    check_out_dir(out)
+    records = execute(out, spec, rows, backend, workers, address, nthread, chunk, progress)
+    infos = [sample_info(apply(base, s.overrides)) for s in pts]
+    positions = {p.name: [p.position(s.values[p.name]) for s in pts] for p in box.params}
+    names = [f"{c}+{o}" for c, o in methods]
+    results = evaluate_claims(records, positions, infos, setting, names)
+    meta = {"scenario": scenario, "setting": setting, "engine": base.engine,
+            "box_file": box.path, "n_samples": n, "seed": seed, "duration": float(dur),
+            "methods": names, "fixed": fixed, "n_runs": len(records),
+            "n_failed": sum(bool(r["failed"]) for r in records),
+            "wall_time_s": time.perf_counter() - t0, "out": str(out),
+            "runs_wall_time_s": sum(r.get("wall_time_s") or 0.0 for r in records),
+            "sample_info": infos}
+    write_report(out, meta, results, pts, box)
+    return {**meta, "claims": results}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``atcr-mj verify``."""
+    p.add_argument("scenario", help="scenario name (see `atcr-mj list`); a kinematic one is "
+                   "verified over the [kinematic] box, a physics one over [physics]")
+    p.add_argument("--samples", type=int, help="samples of the box (default: the box file's, "
+                   "64 kinematic / 256 physics)")
+    p.add_argument("--duration", type=float, help="simulated seconds per run (default: the "
+                   "box file's, 10 kinematic / 15 physics)")
+    p.add_argument("--quick", action="store_true", help="the box file's quick setting: a few "
+                   "short runs (8 kinematic × 3 s, 16 physics × 6 s)")
+    p.add_argument("--box", type=Path, help="ranges file (default: the shipped "
+                   "atcr_mj/verify/box.toml)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Sobol scrambling; sample "
+                   "i runs with seed S + i (default 0)")
+    p.add_argument("--method", help="comma list of CONTROLLER+OBSERVER (default "
+                   "ppc+asmdob,ppc+eso,pid+none,smc+none)")
+    p.add_argument("--engine", help="override the scenario's engine")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="fixed override of every run (repeatable; not a box parameter)")
+    p.add_argument("--backend", default="batch", help="batch (this process) or ray")
+    p.add_argument("--workers", type=int, help="ray: CPUs of the local cluster (default all)")
+    p.add_argument("--address", help="ray: join this cluster instead of starting one")
+    p.add_argument("--nthread", type=int, help="batch: MuJoCo threads (default one per CPU)")
+    p.add_argument("--chunk", type=int, default=0, help="at most N rows per batched call "
+                   "(0 = a whole batch group)")
+    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/verify)")
+
+
+def cli(args: argparse.Namespace) -> int:
+    """Parse, run :func:`verify`, print the main table. Exit 0 whatever the claims say."""
+    methods = parse_methods(args.method, None, None) if args.method else None
+    fixed: dict[str, Any] = dict(parse_set(args.set))
+    if args.samples is not None and args.samples < 1:
+        raise ConfigError("--samples", f"must be >= 1, got {args.samples}")
+    res = verify(args.scenario, samples=args.samples, duration=args.duration,
+                 quick=args.quick, seed=args.seed, box_path=args.box, methods=methods,
+                 fixed=fixed, out=args.out, backend=args.backend, workers=args.workers,
+                 address=args.address, nthread=args.nthread, chunk=args.chunk,
+                 engine=args.engine, progress=sys.stderr.isatty())
+    print(table_md(res["claims"]))
+    print(f"{args.scenario}: {res['n_samples']} samples, {res['n_runs']} runs "
+          f"({res['n_failed']} failed) in {res['wall_time_s']:.1f} s -> {res['out']}")
+    return 0

@@ -1,0 +1,150 @@
+"""``claims.md``, ``claims.json`` and one scatter figure per claim.
+
+    write_report(out, meta, results, samples, box)
+
+The figure of claim N (``claim<N>.png``) has one panel per variant × method: every sample over
+the two parameters that decide that entry most (by |sensitivity|), held (green circle) or not
+(red cross); samples where the claim does not apply are small grey dots.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..run import write_json
+from ..trace import atomic_write
+from .box import Box, Sample
+
+
+def _pct(v: float | None) -> str:
+    return "–" if v is None else f"{100 * v:.0f} %"
+
+
+def _ci(r: dict) -> str:
+    lo, hi = r["wilson95"]
+    return "–" if lo is None else f"[{lo:.3f}, {hi:.3f}]"
+
+
+def _deciding(r: dict, n: int = 3) -> str:
+    items = [f"{k} {v:+.2f}" for k, v in r["deciding"][:n] if abs(v) > 0]
+    return ", ".join(items) or "none (no half differs)"
+
+
+def table_md(results: list[dict]) -> str:
+    """The main table: one line per claim × variant × method."""
+    lines = ["| # | claim (paper) | variant | method | held / n | fraction | 95 % Wilson | "
+             "deciding parameters (upper − lower half) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        na = f" ({r['not_applicable']} n/a)" if r["not_applicable"] else ""
+        lines.append(f"| {r['claim']} | {r['name']} ({r['section']}) | {r['variant']} | "
+                     f"{r['method']} | {r['held']} / {r['n']}{na} | {_pct(r['fraction'])} | "
+                     f"{_ci(r)} | {_deciding(r)} |")
+    return "\n".join(lines)
+
+
+def figure(path: Path, entries: list[dict], samples: list[Sample], box: Box,
+           title: str) -> None:
+    """Held / not over the two most decisive parameters of each entry (one panel each)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    ncol = min(4, len(entries))
+    nrow = -(-len(entries) // ncol)
+    fig = Figure(figsize=(4.2 * ncol, 3.7 * nrow + 0.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    fig.suptitle(title, fontsize=10)
+    params = {p.name: p for p in box.params}
+    for n, r in enumerate(entries):
+        ax = fig.add_subplot(nrow, ncol, n + 1)
+        names = [k for k, _ in r["deciding"][:2]]
+        for p in box.params:  # fewer than two decisive ones: fill with the box's order
+            if len(names) >= 2:
+                break
+            if p.name not in names:
+                names.append(p.name)
+        xs = [s.values[names[0]] for s in samples]
+        ys = [s.values[names[1]] for s in samples] if len(names) > 1 else [0.0] * len(xs)
+        o = r["outcomes"]
+        for val, kw in ((None, dict(c="0.7", marker=".", s=8, label="n/a")),
+                        (True, dict(c="tab:green", marker="o", s=18, label="held")),
+                        (False, dict(c="tab:red", marker="x", s=22, label="not held"))):
+            sel = [i for i, v in enumerate(o) if v is val]
+            if sel:
+                ax.scatter([xs[i] for i in sel], [ys[i] for i in sel], **kw)  # type: ignore[arg-type]
+        for name, set_scale, set_label in ((names[0], ax.set_xscale, ax.set_xlabel),
+                                           (names[1] if len(names) > 1 else None,
+                                            ax.set_yscale, ax.set_ylabel)):
+            if name is None:
+                continue
+            if params[name].scale == "log":
+                from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+                set_scale("log")
+                axis = ax.xaxis if set_scale == ax.set_xscale else ax.yaxis
+                p = params[name]
+                ticks = [float(f"{v:.2g}") for v in np.geomspace(p.low, p.high, 4)]
+                axis.set_major_locator(FixedLocator(ticks))
+                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+                axis.set_minor_locator(NullLocator())
+            sens = dict(r["deciding"]).get(name)
+            set_label(name + ("" if sens is None else f"  ({sens:+.2f})"), fontsize=8)
+        ax.set_title(f"{r['variant']} · {r['method']}: {r['held']}/{r['n']}", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        if n == 0:
+            ax.legend(fontsize=7, loc="best")
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+
+
+def write_report(out: Path, meta: dict, results: list[dict], samples: list[Sample],
+                 box: Box) -> None:
+    """``claims.json`` (everything, per-sample outcomes included), ``claims.md`` and the
+    figures ``claim<N>.png``."""
+    claims = sorted({r["claim"] for r in results})
+    figs = {}
+    for cid in claims:
+        entries = [r for r in results if r["claim"] == cid]
+        name = f"claim{cid}.png"
+        figure(out / name, entries, samples, box,
+               f"Claim {cid} ({entries[0]['section']}): {entries[0]['text']}")
+        figs[cid] = name
+    write_json(out / "claims.json", {
+        **meta, "box": box.to_dict(),
+        "sensitivity_measure": "held fraction of the samples in the upper half of the "
+        "parameter's range minus that in the lower half (position in the sampling scale)",
+        "interval": "Wilson score, 95 %",
+        "claims": [{k: v for k, v in r.items()} for r in results],
+        "figures": figs,
+        "samples": [{"index": s.index, "values": s.values, "unit": s.unit,
+                     "structural_point": s.structural} for s in samples]})
+    lines = [f"# Claims of the paper, verified: {meta['scenario']} ({meta['setting']})", "",
+             f"{meta['n_samples']} samples of the box in `{meta['box_file']}` "
+             f"(scrambled Sobol, seed {meta['seed']}), {meta['duration']:g} s each, methods "
+             f"{', '.join(meta['methods'])}: {meta['n_runs']} runs "
+             f"({meta['n_failed']} diverged or errored); {meta['wall_time_s']:.0f} s wall for "
+             f"this call, {meta['runs_wall_time_s']:.0f} s of run wall time in all (a resumed "
+             "call runs only the missing rows).",
+             "",
+             "*held / n*: samples where the claim holds / samples where it applies (n/a: a run "
+             "missing or errored, or, claim 6 kinematic, a disturbance outside the bound the "
+             "paper assumes). *95 % Wilson*: the score interval of the held fraction. "
+             "*Deciding parameters*: held fraction in the upper half of each range minus that "
+             "in the lower half, the three largest in absolute value.", "",
+             table_md(results), "", "## The box", "",
+             "| parameter | range | scale | source |", "|---|---|---|---|"]
+    for p in box.params:
+        rng = f"{p.low:g} – {p.high:g}" + (" (integer)" if p.integer else "")
+        lines.append(f"| `{p.name}` | {rng} | {p.scale} | {p.source} |")
+    lines += ["", "Fixed overrides of every run: "
+              + (", ".join(f"`{k}={json.dumps(v)}`" for k, v in meta["fixed"].items())
+                 or "none") + ".", ""]
+    for cid in claims:
+        e = [r for r in results if r["claim"] == cid][0]
+        lines += [f"## Claim {cid}: {e['name']}", "", f"{e['text']} ({e['section']}).", "",
+                  f"![claim {cid}]({figs[cid]})", ""]
+    md = "\n".join(lines) + "\n"
+    atomic_write(out / "claims.md", lambda f: f.write(md.encode()))

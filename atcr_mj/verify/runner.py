@@ -1,0 +1,294 @@
+"""The runs of a verification on the sweep's store and backends (resumable, batched, Ray).
+
+    spec, rows = plan("tow_circle", box, samples, methods, seed=0, fixed={"duration": 15})
+    records = execute(out, spec, rows, backend="batch")     # resumes from out/rows.jsonl
+
+The sweep's grid is a product of axes; a verification is a *list* of samples, each a dict of
+explicit overrides. So the rows are built here, one :class:`atcr_mj.sweep.Row` per sample and
+method (its ``params`` are the sample's box values and its index, which with the method and
+the seed make the row id), and run through the sweep's own pieces: :class:`~atcr_mj.sweep.
+store.Store` (``spec.json``, ``rows.jsonl``, lock, resume), :func:`~atcr_mj.sweep.plan.
+make_chunks` (physics rows grouped by :func:`atcr_mj.run.batch_key`),
+:func:`~atcr_mj.sweep.record.make_record`, and the batch or Ray backend. Sample ``i`` runs
+every method with seed ``seed + i`` (the same sensing noise for all methods of a sample).
+
+Kinematic rows are batched here too (the sweep runs them one at a time): the kinematic
+engine evaluates one disturbance config for all its runs, so :class:`MultiDisturbance` stacks
+one per run and the closed loop runs ``N`` of them at once (bit-identical to single runs).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import scenarios
+from ..config import ScenarioConfig, leaves, to_dict, validate
+from ..errors import ConfigError
+from ..jsonsafe import plain
+from ..sweep import ray_backend
+from ..sweep.plan import Row, make_chunks, row_id
+from ..sweep.record import make_record
+from ..sweep.store import Store, check_spec
+from .box import Box, Sample, apply
+
+KIN_PER_SIM = ("name", "description", "seed")
+KIN_PER_SIM_PREFIX = ("disturbance.", "initial.")
+
+
+def kinematic_key(cfg: ScenarioConfig) -> str:
+    """Kinematic configs with equal keys share one batched closed loop (all but the
+    disturbance, the start and the seed)."""
+    flat = {k: v for k, _, _, v in leaves(cfg)
+            if k not in KIN_PER_SIM and not k.startswith(KIN_PER_SIM_PREFIX)}
+    return json.dumps(flat, sort_keys=True, default=str)
+
+
+def group_key(cfg: ScenarioConfig) -> str:
+    """The batch group of a run: :func:`atcr_mj.run.batch_key` or :func:`kinematic_key`."""
+    from ..run import batch_key
+
+    return kinematic_key(cfg) if cfg.engine == "kinematic" else batch_key(cfg)
+
+
+class MultiDisturbance:
+    """Per-run disturbance configs evaluated together, shape ``(M, N, 3)`` (as one
+    :class:`~atcr_mj.control.disturbance.Disturbance` per run, stacked on axis N).
+
+    Vectorised over the runs (paper set, constant, sines padded with zero rows, step), adding
+    the components in the order :class:`Disturbance` does, so a run's values are
+    bit-identical to its own; with band-limited noise it stacks the runs' own objects."""
+
+    def __init__(self, cfgs: list[ScenarioConfig]) -> None:
+        from ..control.disturbance import Disturbance
+
+        self.n = len(cfgs)
+        ds = [c.disturbance for c in cfgs]
+        self.parts = None
+        if any(any(v > 0 for v in d.noise_std) for d in ds):
+            self.parts = [Disturbance(c.disturbance, n=1, seed=c.seed, duration=c.duration)
+                          for c in cfgs]
+            return
+        self.paper = np.array([d.paper for d in ds], dtype=bool)
+        self.const = np.array([d.constant for d in ds], dtype=float)
+        r = max((len(d.sines) for d in ds), default=0)
+        self.sines = np.zeros((r, self.n, 4))
+        for j, d in enumerate(ds):
+            for i, row in enumerate(d.sines):
+                self.sines[i, j] = row
+        self.onehot = np.zeros((r, self.n, 3))
+        for i in range(r):
+            self.onehot[i, np.arange(self.n), self.sines[i, :, 0].astype(int)] = 1.0
+        self.step_t = np.array([d.step_time for d in ds], dtype=float)
+        self.step_v = np.array([d.step_value for d in ds], dtype=float)
+
+    def at(self, ts: np.ndarray) -> np.ndarray:
+        from ..control.disturbance import paper_disturbance
+
+        ts = np.asarray(ts, dtype=float)
+        if self.parts is not None:
+            return np.concatenate([d.at(ts) for d in self.parts], axis=1)
+        d = np.zeros((len(ts), self.n, 3))
+        if self.paper.any():
+            d += paper_disturbance(ts)[:, None, :] * self.paper[None, :, None]
+        d += self.const[None]
+        for s, oh in zip(self.sines, self.onehot, strict=True):
+            d += (s[:, 1] * np.sin(s[:, 2] * ts[:, None] + s[:, 3]))[:, :, None] * oh[None]
+        on = (self.step_t >= 0)[None, :] & (ts[:, None] >= self.step_t[None, :])
+        d += on[:, :, None] * self.step_v[None]
+        return d
+
+    def __call__(self, t: float) -> np.ndarray:
+        return self.at(np.array([t]))[0]
+
+
+def simulate_kinematic(cfgs: list[ScenarioConfig]) -> list[tuple[Any, float]]:
+    """Kinematic runs of configs sharing :func:`kinematic_key`, in one closed loop."""
+    from ..engines.kinematic import KinematicPlant
+    from ..run import loop_on
+
+    for c in cfgs:
+        validate(c)
+    if len({kinematic_key(c) for c in cfgs}) != 1:
+        raise ConfigError("engine", "a kinematic batch needs configs that differ only in "
+                          "disturbance, start and seed")
+    c0 = cfgs[0]
+    t0 = time.perf_counter()
+    dist: Any = MultiDisturbance(cfgs)  # duck-types Disturbance (n, at, __call__)
+    plant = KinematicPlant(dist, c0.plant_dt, c0.limits.v_max, c0.limits.w_max)
+    trace = loop_on(cfgs, plant)
+    wall = (time.perf_counter() - t0) / len(cfgs)
+    out = []
+    for j in range(len(cfgs)):
+        sub = trace.run(j)
+        sub.meta["model_sha256"] = None
+        out.append((sub, wall))
+    return out
+
+
+def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
+    """Metrics of each config: kinematic chunks batched (:func:`simulate_kinematic`), physics
+    chunks by :func:`atcr_mj.sweep.batch.run_chunk` (which also handles a raising chunk)."""
+    from ..sweep.batch import run_chunk as sweep_chunk
+
+    if cfgs[0].engine != "kinematic" or len(cfgs) == 1:
+        return sweep_chunk(cfgs, nthread)
+    from ..run import evaluate
+
+    try:
+        results = simulate_kinematic(cfgs)
+    except Exception:  # one by one, so that only the faulty run is lost
+        return sweep_chunk(cfgs, nthread)
+    out = []
+    for c, (trace, wall) in zip(cfgs, results, strict=True):
+        m = evaluate(c, trace, wall)
+        m.pop("config", None)
+        out.append(plain(m, nonfinite="null"))
+    return out
+
+
+def chunks_of(rows: list[Row], chunk: int) -> list[list[Row]]:
+    """Physics: the sweep's :func:`make_chunks`; kinematic: rows grouped by
+    :func:`kinematic_key`, ``chunk`` rows at most (0 = whole groups)."""
+    if not rows or rows[0].cfg.engine != "kinematic":
+        return make_chunks(rows, chunk)
+    groups: dict[str, list[Row]] = {}
+    for r in rows:
+        groups.setdefault(kinematic_key(r.cfg), []).append(r)
+    out = []
+    for g in groups.values():
+        size = chunk or len(g)
+        out += [g[i:i + size] for i in range(0, len(g), size)]
+    return out
+
+
+def batch_chunks(chunks: list[list[Row]], nthread: int = 1
+                 ) -> Iterator[tuple[list[Row], list[dict]]]:
+    """The batch backend: chunks one after the other in this process."""
+    for ch in chunks:
+        yield ch, run_chunk([r.cfg for r in ch], nthread)
+
+
+def _ray_task(cfgs: list) -> list[dict]:
+    from atcr_mj.verify.runner import run_chunk as task_chunk
+
+    return task_chunk(cfgs, nthread=1)
+
+
+def ray_chunks(chunks: list[list[Row]]) -> Iterator[tuple[list[Row], list[dict]]]:
+    """The Ray backend (as :func:`atcr_mj.sweep.ray_backend.run_chunks`, with this module's
+    :func:`run_chunk` as the task, so that kinematic chunks are batched on the workers)."""
+    import ray
+
+    task = ray.remote(num_cpus=1, max_retries=1)(_ray_task)
+    pending = {task.remote([r.cfg for r in ch]): ch for ch in chunks}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            ch = pending.pop(ref)
+            try:
+                metrics = ray.get(ref)
+            except ray.exceptions.RayError as exc:
+                sys.stderr.write(f"atcr-mj: warning: Ray lost a chunk of {len(ch)} runs "
+                                 f"({type(exc).__name__}); re-run verify to retry\n")
+                continue
+            yield ch, metrics
+
+
+def base_config(scenario: str, engine: str | None, fixed: dict[str, Any]) -> ScenarioConfig:
+    """The scenario (with its engine's gains) and the fixed overrides, validated."""
+    cfg = scenarios.with_engine(scenarios.get(scenario), engine)
+    cfg = apply(cfg, fixed)
+    return validate(cfg)
+
+
+def plan(scenario: str, engine: str | None, box: Box, samples: list[Sample],
+         methods: list[tuple[str, str]], seed: int, fixed: dict[str, Any]
+         ) -> tuple[dict, list[Row]]:
+    """The spec (what identifies the verification and its folder) and the validated rows:
+    method-major, then sample. Raises :class:`ConfigError` before anything runs."""
+    base = base_config(scenario, engine, fixed)
+    for k in fixed:
+        if any(k == p.name for p in box.params) or any(k in s.overrides for s in samples[:1]):
+            raise ConfigError(k, "is both a --set override and a box parameter")
+    rows: list[Row] = []
+    cfgs = []
+    for s in samples:
+        c = apply(base, s.overrides)
+        c.seed = seed + s.index
+        validate(c)
+        cfgs.append(c)
+    for ctrl, obs in methods:
+        for s, c0 in zip(samples, cfgs, strict=True):
+            c = copy.deepcopy(c0)
+            c.controller, c.observer = ctrl, obs
+            validate(c)
+            params = {"sample": s.index, **s.values}
+            rows.append(Row(len(rows), row_id(params, ctrl, obs, c.seed), params, ctrl, obs,
+                            0, c.seed, c))
+    base_text = json.dumps(to_dict(base), sort_keys=True)
+    spec = {"kind": "verify", "scenario": scenario, "engine": engine,
+            "setting": box.setting, "box": box.to_dict(), "n_samples": len(samples),
+            "methods": [list(m) for m in methods], "seed": seed,
+            "fixed": plain(fixed),
+            "base_config_sha256": hashlib.sha256(base_text.encode()).hexdigest()[:16]}
+    return spec, rows
+
+
+def execute(out: Path, spec: dict, rows: list[Row], backend: str = "batch",
+            workers: int | None = None, address: str | None = None,
+            nthread: int | None = None, chunk: int = 0, progress: bool = False
+            ) -> list[dict]:
+    """Run the rows not yet in ``out/rows.jsonl`` (resume), return all records in row order."""
+    if backend not in ("batch", "ray"):
+        raise ConfigError("--backend", f"unknown backend {backend!r}; allowed: batch, ray")
+    if backend == "ray" and not ray_backend.available():
+        raise ConfigError("--backend", "ray is not installed; install the extra: "
+                          "pip install 'atcr-mj[ray]'")
+    if workers is not None and workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {workers}")
+    check_spec(out, spec)
+    with Store(out, spec) as store:
+        done = store.finished({r.id for r in rows})
+        todo = [r for r in rows if r.id not in done]
+        started = False
+        if todo and backend == "ray":
+            n_workers = workers or os.cpu_count() or 1
+            started = ray_backend.connect(n_workers, address)
+            size = chunk or 0
+            chunks = chunks_of(todo, size)
+            if size == 0 and len(chunks) < 2 * n_workers:  # enough chunks to keep workers busy
+                per = max(1, math.ceil(len(todo) / (2 * n_workers)))
+                chunks = [c[i:i + per] for c in chunks for i in range(0, len(c), per)]
+            it = ray_chunks(chunks)
+        else:
+            n = nthread if nthread is not None else os.cpu_count() or 1
+            it = batch_chunks(chunks_of(todo, chunk), nthread=n)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(rows), initial=len(done), unit="run", file=sys.stderr)
+        try:
+            for chunk_rows, metrics in it if todo else ():
+                recs = [make_record(r, m) for r, m in zip(chunk_rows, metrics, strict=True)]
+                store.append(recs)
+                done.update((r["id"], r) for r in recs)
+                if bar is not None:
+                    bar.update(len(recs))
+        finally:
+            if bar is not None:
+                bar.close()
+            if started:
+                ray_backend.shutdown()
+    return sorted(done.values(), key=lambda r: r["index"])

@@ -1,0 +1,152 @@
+"""`atcr-mj verify`: the ranges file, the sampler, the claims' statistics, and quick runs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from atcr_mj import scenarios
+from atcr_mj.cli import main
+from atcr_mj.control.disturbance import Disturbance, paper_disturbance
+from atcr_mj.errors import ConfigError
+from atcr_mj.verify import box as boxmod
+from atcr_mj.verify.claims import claims_for, ranked, sensitivity, wilson
+from atcr_mj.verify.runner import group_key, simulate_kinematic
+
+
+def test_wilson_known_values():
+    lo, hi = wilson(8, 10)
+    assert lo == pytest.approx(0.490, abs=5e-4) and hi == pytest.approx(0.943, abs=5e-4)
+    assert wilson(0, 0) == (None, None)
+    lo, hi = wilson(10, 10)
+    assert hi == 1.0 and lo == pytest.approx(0.722, abs=5e-4)
+
+
+def test_sensitivity_on_a_synthetic_table():
+    rng = np.random.default_rng(1)
+    a, b = rng.random(400), rng.random(400)
+    held = list(a > 0.5)  # decided by a alone
+    s = sensitivity(held, {"a": list(a), "b": list(b)})
+    assert s["a"] == pytest.approx(1.0)
+    assert abs(s["b"]) < 0.15
+    assert [k for k, _ in ranked(s)] == ["a", "b"]
+    # None outcomes are left out; an empty half gives None
+    s = sensitivity([True, None, False], {"c": [0.9, 0.8, 0.1], "d": [0.9, 0.9, 0.9]})
+    assert s == {"c": 1.0, "d": None}
+
+
+def test_shipped_box_has_sources_and_known_keys():
+    for setting, scen in (("kinematic", "paper_circle"), ("physics", "tow_circle")):
+        box = boxmod.load_box(None, setting, scenarios.get(scen))
+        assert box.params and all(p.source.strip() for p in box.params)
+    names = {p.name for p in boxmod.load_box(None, "physics").params}
+    assert {"sensing.fix_sigma_xy", "sensing.fix_latency", "trolley.rolling_resistance",
+            "trolley.payload", "trolleys", "floor.mu", "contact.stiffness",
+            "robot.rotor_inertia", "robot.speed_kp", "robot.speed_ki"} <= names
+    assert boxmod.load_box(None, "physics").samples >= 256
+
+
+def test_box_errors_name_the_entry(tmp_path):
+    p = tmp_path / "b.toml"
+    p.write_text('[physics]\n[[physics.param]]\nname = "floor.mu"\nrange = [0.2, 0.9]\n')
+    with pytest.raises(ConfigError, match="floor.mu.*source"):
+        boxmod.load_box(p, "physics")
+    p.write_text('[physics]\n[[physics.param]]\nname = "floor.muu"\nrange = [0, 1]\n'
+                 'source = "x"\n')
+    with pytest.raises(ConfigError, match="floor.muu"):
+        boxmod.load_box(p, "physics")
+
+
+def test_paper_disturbance_at_unit_scale_is_the_papers():
+    cfg = scenarios.get("paper_circle")
+    box = boxmod.load_box(None, "kinematic", cfg)
+    vals = {"paper_disturbance.amplitude": 1.0, "paper_disturbance.frequency": 1.0,
+            "paper_disturbance.step": 0.0, "paper_disturbance.step_time": 3.0}
+    c = boxmod.apply(cfg, boxmod.overrides_of(box, cfg, vals))
+    t = np.linspace(0, 10, 501)
+    d = Disturbance(c.disturbance, 1, 0, 10.0).at(t)[:, 0]
+    assert np.allclose(d, paper_disturbance(t), atol=1e-12)
+
+
+def test_sampling_is_seeded_and_nested():
+    cfg = scenarios.get("tow_circle")
+    box = boxmod.load_box(None, "physics", cfg)
+    a = boxmod.draw(box, cfg, 32, 3, group_key)
+    b = boxmod.draw(box, cfg, 32, 3, group_key)
+    assert [s.values for s in a] == [s.values for s in b]
+    assert [s.values for s in a] != [s.values for s in boxmod.draw(box, cfg, 32, 4, group_key)]
+    for s in a:  # every value inside its range
+        for p in box.params:
+            assert p.low <= s.values[p.name] <= p.high
+    # 32 samples in groups of 16: two structural points, each one batch group
+    keys = {group_key(boxmod.apply(cfg, s.overrides)) for s in a}
+    assert len(keys) == 2
+    assert len({s.values["floor.mu"] for s in a}) == 32
+
+
+def test_batched_kinematic_equals_single_runs():
+    from atcr_mj.run import simulate
+
+    cfgs = []
+    for i, a in enumerate((0.5, 1.5)):
+        c = scenarios.get("paper_circle")
+        c.duration, c.seed = 0.5, i
+        c.disturbance.constant = (0.1 * a, 0.0, 0.0)
+        cfgs.append(c)
+    many = simulate_kinematic(cfgs)
+    for c, (tr, _) in zip(cfgs, many, strict=True):
+        one = simulate(c)
+        assert np.array_equal(tr["q"], one["q"]) and np.array_equal(tr["d_hat"], one["d_hat"])
+
+
+def test_claims_cover_every_method():
+    ms = ["ppc+asmdob", "ppc+eso", "pid+none", "smc+none"]
+    ids = {(c.id, c.method) for c in claims_for("physics", ms)}
+    assert {1, 2, 3, 4, 5, 6} == {i for i, _ in ids}
+    assert (2, "ppc+asmdob vs ppc+eso") in ids and (5, "ppc+asmdob vs pid+none") in ids
+
+
+def _check_out(out, n_samples, setting):
+    for f in ("claims.md", "claims.json", "rows.jsonl", "spec.json",
+              *(f"claim{i}.png" for i in range(1, 7))):
+        assert (out / f).exists(), f
+    d = json.loads((out / "claims.json").read_text())
+    assert d["setting"] == setting and d["n_samples"] == n_samples
+    assert d["n_runs"] == 4 * n_samples
+    for c in d["claims"]:
+        assert 0 <= c["held"] <= c["n"] <= n_samples
+        lo, hi = c["wilson95"]
+        if c["n"]:
+            assert lo - 1e-12 <= c["fraction"] <= hi + 1e-12
+    md = (out / "claims.md").read_text()
+    assert "| # |" in md and "![claim 3](claim3.png)" in md and "source" in md
+    return d
+
+
+def test_verify_quick_kinematic_and_physics(tmp_path, capsys):
+    out = tmp_path / "kin"
+    assert main(["verify", "paper_circle", "--quick", "--samples", "4", "--out", str(out)]) == 0
+    d = _check_out(out, 4, "kinematic")
+    assert any(c["claim"] == 6 for c in d["claims"])
+    assert "| 3 |" in capsys.readouterr().out
+    # resume: the second call finds every row and runs nothing
+    n_lines = len((out / "rows.jsonl").read_text().splitlines())
+    assert main(["verify", "paper_circle", "--quick", "--samples", "4", "--out", str(out)]) == 0
+    assert len((out / "rows.jsonl").read_text().splitlines()) == n_lines
+    # another box into the same folder is refused (exit 2, nothing written)
+    assert main(["verify", "paper_circle", "--quick", "--samples", "5", "--out",
+                 str(out)]) == 2
+
+    out = tmp_path / "phys"
+    assert main(["verify", "tow_circle", "--quick", "--samples", "4", "--duration", "3",
+                 "--set", "steady_from=2", "--out", str(out)]) == 0
+    _check_out(out, 4, "physics")
+
+
+def test_bad_input_exits_2(tmp_path):
+    assert main(["verify", "nope", "--out", str(tmp_path / "a")]) == 2
+    assert main(["verify", "tow_circle", "--set", "floor.mu=0.3", "--quick",
+                 "--out", str(tmp_path / "b")]) == 2  # a box parameter
+    assert not (tmp_path / "b").exists()
