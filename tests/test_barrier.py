@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import signals  # tests/signals.py
 
 from atcr_mj import scenarios
 from atcr_mj.config import apply_override, validate
 from atcr_mj.control.controller import HeadingShaper
 from atcr_mj.control.funnel import Funnel, FunnelConfig
-from atcr_mj.control.kinematics import unicycle_rhs, wrap_angle
+from atcr_mj.control.kinematics import unicycle_rhs
 from atcr_mj.control.ppc import PPC, PPCConfig
 from atcr_mj.control.reference import Circle
 from atcr_mj.errors import ConfigError
@@ -89,14 +90,6 @@ def _e_dot(t):
     return np.array([[-1.0 * np.sin(2 * t), 0.65 * np.cos(1.3 * t), 0.2 * np.cos(t)]])
 
 
-def _d(t):
-    return np.array([[0.2 * np.sin(t), 0.1 * np.cos(3 * t), 0.05 * t]])
-
-
-def _d_dot(t):
-    return np.array([[0.2 * np.cos(t), -0.3 * np.sin(3 * t), 0.05]])
-
-
 @pytest.mark.parametrize("delta", [0.0, 0.05])
 def test_barrier_planar_command_derivative_and_phi_dot(delta):
     """ṁ of the barrier law by the chain rule, and φ̇ = (m1 ṁ2 − m2 ṁ1)/‖m‖², against FDs
@@ -107,20 +100,13 @@ def test_barrier_planar_command_derivative_and_phi_dot(delta):
     shaper = HeadingShaper(1e-3)
 
     def m_of(t):
-        return ctrl.planar(t, _e(t)[:, :2], ref.sample(t), _d(t), _d_dot(t), _e_dot(t)[:, :2])
+        return ctrl.planar(t, _e(t)[:, :2], ref.sample(t), signals.d(t), signals.d_dot(t),
+                           _e_dot(t)[:, :2])
 
     r_max = 0.0
     for t in (1.0, 2.0, 3.0, 4.6, 5.5):  # inside the funnel, away from η = 0 where sgn jumps
-        m, m_dot, fs = m_of(t)
-        assert np.all(np.abs(fs.eta[:, :2]) > 10 * ctrl.cfg.eta_floor)
-        assert np.all(np.abs(fs.r[:, :2]) < 0.95)
+        fs = signals.check_m_dot_and_phi_dot(m_of, t, shaper, ctrl.cfg.eta_floor)
         r_max = max(r_max, float(np.max(np.abs(fs.r))))
-        fd = (m_of(t + H)[0] - m_of(t - H)[0]) / (2 * H)
-        np.testing.assert_allclose(m_dot, fd, rtol=1e-5, atol=1e-6)
-        shaper.reset(np.zeros((1, 3)))
-        _, _, phi_dot = shaper(m, m_dot)
-        phi = [np.arctan2(mm[0, 1], mm[0, 0]) for mm in (m_of(t + H)[0], m_of(t - H)[0])]
-        np.testing.assert_allclose(phi_dot, wrap_angle(phi[0] - phi[1]) / (2 * H), rtol=1e-5)
     assert r_max > 0.85  # the steep part of artanh was exercised
 
 
@@ -132,7 +118,8 @@ def test_barrier_clipped_derivative_is_consistent():
 
     def m_of(t):
         e = np.array([[3.0, -0.1]])  # x far outside, y inside
-        return ctrl.planar(t, e, ref.sample(t), _d(t), _d_dot(t), np.array([[0.4, 0.2]]))
+        return ctrl.planar(t, e, ref.sample(t), signals.d(t), signals.d_dot(t),
+                           np.array([[0.4, 0.2]]))
 
     t = 2.0
     m, m_dot, fs = m_of(t)
@@ -148,7 +135,7 @@ def test_barrier_phi_dot_along_a_closed_loop_run():
     h, sub = 1e-3, 4
     funnel = Funnel(FunnelConfig(rho0=(1.0, 1.0, 1.0), rho_inf=(0.1, 0.1, 0.05)))
     ctrl = PPC(PPCConfig(delta=0.05, form="barrier"), funnel, h)
-    ref = Circle(radius=1.5, speed=0.8)  # p_d(0) = (1.5, 0)
+    ref = Circle(radius=1.5, speed=0.8)  # psignals.d(0) = (1.5, 0)
     d = np.array([[0.2, -0.15, 0.05]])
     q = np.array([[2.35, -0.6, 0.0]])
     ctrl.reset(q)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import signals  # tests/signals.py
 from scipy.linalg import expm
 
 from atcr_mj.control.asmdob import ASMDOB, ASMDOBConfig
@@ -13,7 +14,7 @@ from atcr_mj.control.discrete import zoh
 from atcr_mj.control.disturbance import Disturbance, DisturbanceConfig, paper_disturbance
 from atcr_mj.control.eso import ESO, ESOConfig
 from atcr_mj.control.funnel import Funnel, FunnelConfig
-from atcr_mj.control.kinematics import unicycle_rhs, wrap_angle
+from atcr_mj.control.kinematics import unicycle_rhs
 from atcr_mj.control.ppc import PPC, PPCConfig
 from atcr_mj.control.reference import Circle, Lemniscate, Ramped, WaypointPath
 
@@ -49,14 +50,6 @@ def test_paper_lambda_without_rho_is_wrong():
     assert np.max(np.abs(paper - fd)) > 1e-2
 
 
-def _d(t):
-    return np.array([[0.2 * np.sin(t), 0.1 * np.cos(3 * t), 0.05 * t]])
-
-
-def _d_dot(t):
-    return np.array([[0.2 * np.cos(t), -0.3 * np.sin(3 * t), 0.05]])
-
-
 @pytest.mark.parametrize("delta", [0.0, 0.05])
 def test_planar_command_derivative_and_phi_dot(delta):
     """ṁ of eq. (30) by the chain rule, and φ̇ = (m1 ṁ2 − m2 ṁ1)/‖m‖², against central FDs."""
@@ -66,18 +59,11 @@ def test_planar_command_derivative_and_phi_dot(delta):
     shaper = HeadingShaper(1e-3)
 
     def m_of(t):
-        return ctrl.planar(t, _e(t)[:, :2], ref.sample(t), _d(t), _d_dot(t), _e_dot(t)[:, :2])
+        return ctrl.planar(t, _e(t)[:, :2], ref.sample(t), signals.d(t), signals.d_dot(t),
+                           _e_dot(t)[:, :2])
 
     for t in (1.0, 2.0, 3.0, 5.5):  # inside the funnel, away from η = 0 where sgn jumps
-        m, m_dot, fs = m_of(t)
-        assert np.all(np.abs(fs.eta[:, :2]) > 10 * ctrl.cfg.eta_floor)
-        assert np.all(np.abs(fs.r[:, :2]) < 0.95)
-        fd = (m_of(t + H)[0] - m_of(t - H)[0]) / (2 * H)
-        np.testing.assert_allclose(m_dot, fd, rtol=1e-5, atol=1e-6)
-        shaper.reset(np.zeros((1, 3)))
-        _, _, phi_dot = shaper(m, m_dot)
-        phi = [np.arctan2(mm[0, 1], mm[0, 0]) for mm in (m_of(t + H)[0], m_of(t - H)[0])]
-        np.testing.assert_allclose(phi_dot, wrap_angle(phi[0] - phi[1]) / (2 * H), rtol=1e-5)
+        signals.check_m_dot_and_phi_dot(m_of, t, shaper, ctrl.cfg.eta_floor)
 
 
 def test_heading_shaper_keeps_phi_continuous_across_pi():

@@ -24,7 +24,7 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
     If the chunk raises, its rows run one by one so that only the faulty one is lost; a
     single row that raises becomes ``status = "error"`` with the exception as its fault.
     """
-    from ..run import evaluate, simulate, simulate_many
+    from ..run import simulate, simulate_many
 
     t0 = time.perf_counter()
     try:
@@ -36,12 +36,7 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
                 results.append((trace, time.perf_counter() - t))
         else:
             results = simulate_many(cfgs, nthread=nthread)
-        out = []
-        for c, (trace, wall) in zip(cfgs, results, strict=True):
-            m = evaluate(c, trace, wall)
-            m.pop("config", None)
-            out.append(plain(m, nonfinite="null"))
-        return out
+        return metrics_of(cfgs, results)
     except Exception as exc:
         if len(cfgs) > 1:
             return [run_chunk([c], nthread)[0] for c in cfgs]
@@ -50,6 +45,19 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
                  "observer": c.observer, "status": "error",
                  "fault": {"message": f"{type(exc).__name__}: {exc}"},
                  "wall_time_s": time.perf_counter() - t0}]
+
+
+def metrics_of(cfgs: list[ScenarioConfig], results: list) -> list[dict]:
+    """The stored metrics of finished runs ``(trace, wall)``: without the config (the row
+    holds its parameters), JSON-safe with non-finite floats as ``None``."""
+    from ..run import evaluate
+
+    out = []
+    for c, (trace, wall) in zip(cfgs, results, strict=True):
+        m = evaluate(c, trace, wall)
+        m.pop("config", None)
+        out.append(plain(m, nonfinite="null"))
+    return out
 
 
 def run_chunks(chunks: list[list[Row]], nthread: int = 1

@@ -50,13 +50,7 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     Ray: enough chunks for 2 per worker). ``on_chunk`` gets the records of each finished
     chunk. See :mod:`atcr_mj.sweep` for the resume protocol.
     """
-    if backend not in ("batch", "ray"):
-        raise ConfigError("--backend", f"unknown backend {backend!r}; allowed: batch, ray")
-    if backend == "ray" and not ray_backend.available():
-        raise ConfigError("--backend", "ray is not installed; install the extra: "
-                          "pip install 'atcr-mj[ray]'")
-    if workers is not None and workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {workers}")
+    ray_backend.check_backend(backend, workers)
     if chunk < 0:
         raise ConfigError("--chunk", f"must be >= 0, got {chunk}")
     spec, rows = expand(scenario, grid, methods, repeats, seed, fixed, engine)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from ..errors import ConfigError
 from .plan import Row
@@ -59,16 +59,29 @@ def _task(cfgs: list) -> list[dict]:
     return run_chunk(cfgs, nthread=1)
 
 
-def run_chunks(chunks: list[list[Row]]) -> Iterator[tuple[list[Row], list[dict]]]:
+def check_backend(backend: str, workers: int | None) -> None:
+    """``--backend`` is batch or ray (installed), ``--workers`` at least 1."""
+    if backend not in ("batch", "ray"):
+        raise ConfigError("--backend", f"unknown backend {backend!r}; allowed: batch, ray")
+    if backend == "ray" and not available():
+        raise ConfigError("--backend", "ray is not installed; install the extra: "
+                          "pip install 'atcr-mj[ray]'")
+    if workers is not None and workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {workers}")
+
+
+def run_chunks(chunks: list[list[Row]], task_fn: Callable[[list], list[dict]] | None = None
+               ) -> Iterator[tuple[list[Row], list[dict]]]:
     """Run ``chunks`` as Ray tasks (Ray must be connected), yielding ``(chunk, metrics)`` in
-    the driver as each one completes (a :data:`~atcr_mj.sweep.plan.RunChunks`).
+    the driver as each one completes (a :data:`~atcr_mj.sweep.plan.RunChunks`). ``task_fn``
+    (a module-level function of a chunk's configs) defaults to the batch backend's chunk.
 
     A task lost to the cluster (worker crash, after one retry) is not yielded, so a re-run
-    of the sweep retries it.
+    retries it.
     """
     import ray
 
-    task = ray.remote(num_cpus=1, max_retries=1)(_task)
+    task = ray.remote(num_cpus=1, max_retries=1)(task_fn or _task)
     pending = {task.remote([r.cfg for r in ch]): ch for ch in chunks}
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
@@ -78,6 +91,6 @@ def run_chunks(chunks: list[list[Row]]) -> Iterator[tuple[list[Row], list[dict]]
                 metrics = ray.get(ref)
             except ray.exceptions.RayError as exc:
                 sys.stderr.write(f"atcr-mj: warning: Ray lost a chunk of {len(ch)} runs "
-                                 f"({type(exc).__name__}); re-run the sweep to retry\n")
+                                 f"({type(exc).__name__}); re-run to retry it\n")
                 continue
             yield ch, metrics

@@ -139,22 +139,16 @@ def simulate_kinematic(cfgs: list[ScenarioConfig]) -> list[tuple[Any, float]]:
 def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
     """Metrics of each config: kinematic chunks batched (:func:`simulate_kinematic`), physics
     chunks by :func:`atcr_mj.sweep.batch.run_chunk` (which also handles a raising chunk)."""
+    from ..sweep.batch import metrics_of
     from ..sweep.batch import run_chunk as sweep_chunk
 
     if cfgs[0].engine != "kinematic" or len(cfgs) == 1:
         return sweep_chunk(cfgs, nthread)
-    from ..run import evaluate
-
     try:
         results = simulate_kinematic(cfgs)
     except Exception:  # one by one, so that only the faulty run is lost
         return sweep_chunk(cfgs, nthread)
-    out = []
-    for c, (trace, wall) in zip(cfgs, results, strict=True):
-        m = evaluate(c, trace, wall)
-        m.pop("config", None)
-        out.append(plain(m, nonfinite="null"))
-    return out
+    return metrics_of(cfgs, results)
 
 
 def chunks_of(rows: list[Row], chunk: int) -> list[list[Row]]:
@@ -183,26 +177,6 @@ def _ray_task(cfgs: list) -> list[dict]:
     from atcr_mj.verify.runner import run_chunk as task_chunk
 
     return task_chunk(cfgs, nthread=1)
-
-
-def ray_chunks(chunks: list[list[Row]]) -> Iterator[tuple[list[Row], list[dict]]]:
-    """The Ray backend (as :func:`atcr_mj.sweep.ray_backend.run_chunks`, with this module's
-    :func:`run_chunk` as the task, so that kinematic chunks are batched on the workers)."""
-    import ray
-
-    task = ray.remote(num_cpus=1, max_retries=1)(_ray_task)
-    pending = {task.remote([r.cfg for r in ch]): ch for ch in chunks}
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            ch = pending.pop(ref)
-            try:
-                metrics = ray.get(ref)
-            except ray.exceptions.RayError as exc:
-                sys.stderr.write(f"atcr-mj: warning: Ray lost a chunk of {len(ch)} runs "
-                                 f"({type(exc).__name__}); re-run verify to retry\n")
-                continue
-            yield ch, metrics
 
 
 def base_config(scenario: str, engine: str | None, fixed: dict[str, Any]) -> ScenarioConfig:
@@ -250,13 +224,7 @@ def execute(out: Path, spec: dict, rows: list[Row], backend: str = "batch",
             nthread: int | None = None, chunk: int = 0, progress: bool = False
             ) -> list[dict]:
     """Run the rows not yet in ``out/rows.jsonl`` (resume), return all records in row order."""
-    if backend not in ("batch", "ray"):
-        raise ConfigError("--backend", f"unknown backend {backend!r}; allowed: batch, ray")
-    if backend == "ray" and not ray_backend.available():
-        raise ConfigError("--backend", "ray is not installed; install the extra: "
-                          "pip install 'atcr-mj[ray]'")
-    if workers is not None and workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {workers}")
+    ray_backend.check_backend(backend, workers)
     check_spec(out, spec)
     with Store(out, spec) as store:
         done = store.finished({r.id for r in rows})
@@ -270,7 +238,7 @@ def execute(out: Path, spec: dict, rows: list[Row], backend: str = "batch",
             if size == 0 and len(chunks) < 2 * n_workers:  # enough chunks to keep workers busy
                 per = max(1, math.ceil(len(todo) / (2 * n_workers)))
                 chunks = [c[i:i + per] for c in chunks for i in range(0, len(c), per)]
-            it = ray_chunks(chunks)
+            it = ray_backend.run_chunks(chunks, _ray_task)  # kinematic chunks batched there too
         else:
             n = nthread if nthread is not None else os.cpu_count() or 1
             it = batch_chunks(chunks_of(todo, chunk), nthread=n)
