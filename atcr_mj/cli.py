@@ -17,7 +17,8 @@ from .config import validate as validate_config
 from .errors import ConfigError
 from .trace import RENDERS
 
-EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
+EXIT_INTERRUPTED = 130  # Ctrl-C, as a shell reports SIGINT
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,7 +44,10 @@ def _common(p: argparse.ArgumentParser, single: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="atcr-mj", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"atcr-mj {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the scenarios")
     _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
@@ -159,6 +163,33 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         sys.stderr.write(f"atcr-mj: error: {_one_line(str(exc))}\n")
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("atcr-mj: interrupted (finished files are kept; a sweep or verify "
+                         "resumes)\n")
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug, not bad input: one line, the traceback in a file
+        where = _save_traceback(getattr(args, "out", None))
+        sys.stderr.write(f"atcr-mj: internal error: {type(exc).__name__}: "
+                         f"{_one_line(str(exc))[:300]} (traceback: {where})\n")
+        return EXIT_INTERNAL
+
+
+def _save_traceback(out: Path | None) -> Path:
+    """Write the current exception's traceback into the output folder when it exists and is
+    writable, else into the temporary folder; return the file."""
+    import os
+    import tempfile
+    import traceback
+
+    folder = Path(out) if out is not None and Path(out).is_dir() and os.access(out, os.W_OK) \
+        else Path(tempfile.gettempdir())
+    path = folder / f"atcr-mj-traceback-{os.getpid()}.txt"
+    try:
+        path.write_text(traceback.format_exc())
+    except OSError:
+        path = Path(tempfile.gettempdir()) / f"atcr-mj-traceback-{os.getpid()}.txt"
+        path.write_text(traceback.format_exc())
+    return path
 
 
 def _one_line(text: str) -> str:

@@ -88,3 +88,32 @@ def test_an_out_path_through_a_file_is_refused_before_running(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith("atcr-mj: error: --out:") and len(err.splitlines()) == 1
     assert blocker.read_text() == "not a folder"
+
+
+def test_a_crash_is_one_line_exit_4_with_the_traceback_in_the_output_folder(
+        tmp_path, capsys, monkeypatch):
+    """An unexpected exception is not bad input (2) nor a violated funnel (1): exit 4, one
+    line naming the exception, the traceback saved next to the results."""
+    import atcr_mj.run as run_mod
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("simulated bug\nwith a second line")
+
+    monkeypatch.setattr(run_mod, "run", boom)
+    out = tmp_path / "out"
+    out.mkdir()
+    rc = main(["run", "paper_circle", "--set", "duration=0.1", "--no-render", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 4
+    assert len(err) == 1 and err[0].startswith("atcr-mj: internal error: RuntimeError: "
+                                               "simulated bug with a second line")
+    saved = list(out.glob("atcr-mj-traceback-*.txt"))
+    assert len(saved) == 1 and "Traceback" in saved[0].read_text()
+    assert str(saved[0]) in err[0]
+
+
+def test_version(capsys):
+    from atcr_mj import __version__
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"atcr-mj {__version__}"
