@@ -71,25 +71,55 @@ class DisturbanceConfig:
 
 
 class Disturbance:
-    """Evaluate ``d_v(t)`` for a batch of ``n`` runs sharing one config."""
+    """Evaluate ``d_v(t)`` for a batch of ``n`` runs, each with its own config.
+
+    ``Disturbance(cfg, n, seed)`` gives ``n`` runs of one config (noise seeds ``seed + i``);
+    :meth:`stacked` gives one config per run. Every component is vectorised over the runs
+    (paper set, constant, sines padded with zero-amplitude rows, step) and added in this
+    order, then the band-limited noise, so a run's values are bit-identical whether it is
+    evaluated alone or in a batch.
+    """
 
     def __init__(self, cfg: DisturbanceConfig, n: int = 1, seed: int = 0, duration: float = 10.0):
-        self.cfg = cfg
-        self.n = n
-        self._sines = np.asarray(cfg.sines, dtype=float).reshape(-1, 4)
+        self._setup([cfg] * n, [seed + i for i in range(n)], duration)
+
+    @classmethod
+    def stacked(cls, cfgs: list[DisturbanceConfig], seeds: list[int], duration: float
+                ) -> Disturbance:
+        """One config and noise seed per run."""
+        d = cls.__new__(cls)
+        d._setup(list(cfgs), list(seeds), duration)
+        return d
+
+    def _setup(self, cfgs: list[DisturbanceConfig], seeds: list[int], duration: float) -> None:
+        self.n = n = len(cfgs)
+        self.paper = np.array([c.paper for c in cfgs], dtype=bool)
+        self.const = np.array([c.constant for c in cfgs], dtype=float)
+        rows = max((len(c.sines) for c in cfgs), default=0)
+        self.sines = np.zeros((rows, n, 4))  # [channel, amplitude, omega, phase] per run
+        for j, c in enumerate(cfgs):
+            for i, row in enumerate(c.sines):
+                self.sines[i, j] = row
+        self.onehot = np.zeros((rows, n, 3))
+        for i in range(rows):
+            self.onehot[i, np.arange(n), self.sines[i, :, 0].astype(int)] = 1.0
+        self.step_t = np.array([c.step_time for c in cfgs], dtype=float)
+        self.step_v = np.array([c.step_value for c in cfgs], dtype=float)
         self._noise = None
-        if any(s > 0 for s in cfg.noise_std):
+        if any(s > 0 for c in cfgs for s in c.noise_std):
             self._dt = 1e-3
             m = int(np.ceil(duration / self._dt)) + 2
-            noise = np.empty((n, m, 3))
+            noise = np.zeros((n, m, 3))
             freqs = np.fft.rfftfreq(m, self._dt)
-            for i in range(n):
-                w = np.random.default_rng(seed + i).standard_normal((m, 3))
+            for i, (c, seed) in enumerate(zip(cfgs, seeds, strict=True)):
+                if not any(s > 0 for s in c.noise_std):
+                    continue
+                w = np.random.default_rng(seed).standard_normal((m, 3))
                 W = np.fft.rfft(w, axis=0)
-                W[freqs > cfg.noise_band_hz] = 0.0
+                W[freqs > c.noise_band_hz] = 0.0
                 x = np.fft.irfft(W, n=m, axis=0)
                 std = x.std(axis=0)
-                noise[i] = x / np.where(std > 0, std, 1.0) * np.asarray(cfg.noise_std)
+                noise[i] = x / np.where(std > 0, std, 1.0) * np.asarray(c.noise_std)
             self._noise = noise
 
     def __call__(self, t: float) -> Array:
@@ -98,22 +128,20 @@ class Disturbance:
 
     def at(self, ts: Array) -> Array:
         """``d_v`` at the times ``ts`` (M,), shape (M, N, 3)."""
-        cfg = self.cfg
         ts = np.asarray(ts, dtype=float)
-        d = np.zeros((len(ts), 3))
-        if cfg.paper:
-            d += paper_disturbance(ts)
-        d += np.asarray(cfg.constant, dtype=float)
-        for ch, amp, om, ph in self._sines:
-            d[:, int(ch)] += amp * np.sin(om * ts + ph)
-        if cfg.step_time >= 0:
-            d += (ts >= cfg.step_time)[:, None] * np.asarray(cfg.step_value, dtype=float)
-        out = np.repeat(d[:, None, :], self.n, axis=1)
+        d = np.zeros((len(ts), self.n, 3))
+        if self.paper.any():
+            d += paper_disturbance(ts)[:, None, :] * self.paper[None, :, None]
+        d += self.const[None]
+        for s, oh in zip(self.sines, self.onehot, strict=True):
+            d += (s[:, 1] * np.sin(s[:, 2] * ts[:, None] + s[:, 3]))[:, :, None] * oh[None]
+        on = (self.step_t >= 0)[None, :] & (ts[:, None] >= self.step_t[None, :])
+        d += on[:, :, None] * self.step_v[None]
         if self._noise is not None:
             x = ts / self._dt
             k = np.clip(np.floor(x).astype(int), 0, self._noise.shape[1] - 2)
             f = (x - k)[:, None, None]
-            out += (1 - f) * self._noise[:, k].transpose(1, 0, 2) + f * self._noise[
+            d += (1 - f) * self._noise[:, k].transpose(1, 0, 2) + f * self._noise[
                 :, k + 1
             ].transpose(1, 0, 2)
-        return out
+        return d

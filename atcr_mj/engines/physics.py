@@ -123,7 +123,6 @@ class PhysicsPlant:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError("control_dt", f"must be a whole multiple of the physics step "
                               f"{dt} s, got {cfg.h}")
-        self.substeps = int(round(ratio))
         self.dt = dt
         base = info.base_body_id
         self.stepper = (BatchStepper(scenes, base, self.nthread) if self.stepper_kind == "batch"
@@ -201,8 +200,7 @@ class PhysicsPlant:
                 pending.append(i)  # its step is still to come
         self._mu_pending = pending
         q0, u = self.q_true, self.u_app  # the input that acts over this period
-        nstep = self.substeps if h == self.params[0].h else max(1, int(round(h / self.dt)))
-        errors = self.stepper.step(ids, nstep)
+        errors = self.stepper.step(ids, max(1, int(round(h / self.dt))))  # h/dt substeps
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()

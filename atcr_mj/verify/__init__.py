@@ -38,9 +38,9 @@ from __future__ import annotations
 from .box import DERIVED, Box, Param, Sample, default_path, draw, load_box
 from .claims import METHODS, claims_for, evaluate_claims, ranked, sensitivity, wilson
 from .command import add_arguments, cli, verify
-from .runner import MultiDisturbance, execute, plan, run_chunk, simulate_kinematic
+from .runner import execute, plan, run_chunk, simulate_kinematic
 
-__all__ = ["DERIVED", "METHODS", "Box", "MultiDisturbance", "Param", "Sample",
+__all__ = ["DERIVED", "METHODS", "Box", "Param", "Sample",
            "add_arguments", "claims_for", "cli", "default_path", "draw", "evaluate_claims",
            "execute", "load_box", "plan", "ranked", "run_chunk", "sensitivity",
            "simulate_kinematic", "verify", "wilson"]

@@ -13,8 +13,9 @@ make_chunks` (physics rows grouped by :func:`atcr_mj.run.batch_key`),
 every method with seed ``seed + i`` (the same sensing noise for all methods of a sample).
 
 Kinematic rows are batched here too (the sweep runs them one at a time): the kinematic
-engine evaluates one disturbance config for all its runs, so :class:`MultiDisturbance` stacks
-one per run and the closed loop runs ``N`` of them at once (bit-identical to single runs).
+engine is given :meth:`Disturbance.stacked <atcr_mj.control.disturbance.Disturbance.stacked>`
+(one disturbance config per run) and the closed loop runs ``N`` of them at once
+(bit-identical to single runs).
 """
 
 from __future__ import annotations
@@ -29,8 +30,6 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from .. import scenarios
 from ..config import ScenarioConfig, leaves, to_dict, validate
@@ -61,57 +60,6 @@ def group_key(cfg: ScenarioConfig) -> str:
     return kinematic_key(cfg) if cfg.engine == "kinematic" else batch_key(cfg)
 
 
-class MultiDisturbance:
-    """Per-run disturbance configs evaluated together, shape ``(M, N, 3)`` (as one
-    :class:`~atcr_mj.control.disturbance.Disturbance` per run, stacked on axis N).
-
-    Vectorised over the runs (paper set, constant, sines padded with zero rows, step), adding
-    the components in the order :class:`Disturbance` does, so a run's values are
-    bit-identical to its own; with band-limited noise it stacks the runs' own objects."""
-
-    def __init__(self, cfgs: list[ScenarioConfig]) -> None:
-        from ..control.disturbance import Disturbance
-
-        self.n = len(cfgs)
-        ds = [c.disturbance for c in cfgs]
-        self.parts = None
-        if any(any(v > 0 for v in d.noise_std) for d in ds):
-            self.parts = [Disturbance(c.disturbance, n=1, seed=c.seed, duration=c.duration)
-                          for c in cfgs]
-            return
-        self.paper = np.array([d.paper for d in ds], dtype=bool)
-        self.const = np.array([d.constant for d in ds], dtype=float)
-        r = max((len(d.sines) for d in ds), default=0)
-        self.sines = np.zeros((r, self.n, 4))
-        for j, d in enumerate(ds):
-            for i, row in enumerate(d.sines):
-                self.sines[i, j] = row
-        self.onehot = np.zeros((r, self.n, 3))
-        for i in range(r):
-            self.onehot[i, np.arange(self.n), self.sines[i, :, 0].astype(int)] = 1.0
-        self.step_t = np.array([d.step_time for d in ds], dtype=float)
-        self.step_v = np.array([d.step_value for d in ds], dtype=float)
-
-    def at(self, ts: np.ndarray) -> np.ndarray:
-        from ..control.disturbance import paper_disturbance
-
-        ts = np.asarray(ts, dtype=float)
-        if self.parts is not None:
-            return np.concatenate([d.at(ts) for d in self.parts], axis=1)
-        d = np.zeros((len(ts), self.n, 3))
-        if self.paper.any():
-            d += paper_disturbance(ts)[:, None, :] * self.paper[None, :, None]
-        d += self.const[None]
-        for s, oh in zip(self.sines, self.onehot, strict=True):
-            d += (s[:, 1] * np.sin(s[:, 2] * ts[:, None] + s[:, 3]))[:, :, None] * oh[None]
-        on = (self.step_t >= 0)[None, :] & (ts[:, None] >= self.step_t[None, :])
-        d += on[:, :, None] * self.step_v[None]
-        return d
-
-    def __call__(self, t: float) -> np.ndarray:
-        return self.at(np.array([t]))[0]
-
-
 def simulate_kinematic(cfgs: list[ScenarioConfig]) -> list[tuple[Any, float]]:
     """Kinematic runs of configs sharing :func:`kinematic_key`, in one closed loop."""
     from ..engines.kinematic import KinematicPlant
@@ -124,7 +72,10 @@ def simulate_kinematic(cfgs: list[ScenarioConfig]) -> list[tuple[Any, float]]:
                           "disturbance, start and seed")
     c0 = cfgs[0]
     t0 = time.perf_counter()
-    dist: Any = MultiDisturbance(cfgs)  # duck-types Disturbance (n, at, __call__)
+    from ..control.disturbance import Disturbance
+
+    dist = Disturbance.stacked([c.disturbance for c in cfgs], [c.seed for c in cfgs],
+                               max(c.duration for c in cfgs))
     plant = KinematicPlant(dist, c0.plant_dt, c0.limits.v_max, c0.limits.w_max)
     trace = loop_on(cfgs, plant)
     wall = (time.perf_counter() - t0) / len(cfgs)
