@@ -106,7 +106,7 @@ def closed_loop(
     rho = np.array([funnel.rho(t) for t in times])
     bound = funnel.eps * rho
     alive = np.ones(n, dtype=bool)
-    d_period: Array | None = None  # d_true of the period, when sub-stepped
+    d_period: Array | None = None  # d_true of the period that just ended (none at t = 0)
     for k in range(K + 1):
         t = times[k]
         bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(truth["q"]), axis=1))
@@ -132,21 +132,10 @@ def closed_loop(
             bar.update(1)
         if k == K:
             break
-        if obs_substeps == 1:
-            plant.advance(h)
-            msgs = plant.fault()
-            for i in np.nonzero(alive)[0]:
-                if msgs[i] is not None:
-                    faults[i], length[i], alive[i] = msgs[i], k + 1, False
-            if not alive.any():
-                break
-            truth = plant.truth()
-            q = sensing.update(k + 1, truth)
-        else:
-            truth, q, d_period = _substeps(plant, sensing, observer, u_app, h, obs_substeps,
-                                           k, alive, faults, length)
-            if not alive.any():
-                break
+        truth, q, d_period = _substeps(plant, sensing, observer, u_app, h, obs_substeps, k,
+                                       alive, faults, length)
+        if not alive.any():
+            break
     if bar is not None:
         bar.close()
     trace = rec.truncate(int(length.max()))
@@ -159,7 +148,9 @@ def closed_loop(
 def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, h: float,
               m: int, k: int, alive: Array, faults: list, length: Array
               ) -> tuple[dict[str, Array], Array, Array]:
-    """One control period as ``m`` sub-steps, sensing and observer at each (``u`` held).
+    """One control period as ``m`` sub-steps (``m = 1``: the period itself), sensing at each
+    and the observer at each but the last (``u`` held); returns the truth, the estimate and
+    ``d_true`` of the period.
 
     The observer's last update of the period happens at the next control tick, as in the
     single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
