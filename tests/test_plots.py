@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.patches import Rectangle
 
 from atcr_mj import scenarios
-from atcr_mj.render import plots, report
+from atcr_mj.render import compare_plots, heatmaps, plot_common, plots, report, run_plots
 from atcr_mj.trace import Trace
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -186,3 +188,146 @@ def test_compare_report(tmp_path: Path, compared: tuple[Path, list[Path]],
     assert "funnel_violated" in text and "observer RMSE" in text
     for name in COMPARE_FILES:
         assert (f"]({name})" in text) == with_figs
+
+
+# --- issue 12: the figures must show what they claim (line styles, strips, zooms, reasons) ---
+
+@pytest.fixture
+def close_figures():
+    """Close every pyplot figure a test built (the builders return them unsaved)."""
+    yield
+    plt.close("all")
+
+
+def test_spans_of_violating_ticks() -> None:
+    t = np.arange(10) * 0.1
+    mask = np.zeros(10, bool)
+    mask[[2, 3, 4, 7, 9]] = True
+    got = plot_common.spans(t, mask)
+    assert [(round(a, 9), round(w, 9)) for a, w in got] == [(0.2, 0.3), (0.7, 0.1), (0.9, 0.1)]
+    assert plot_common.spans(t, np.zeros(10, bool)) == []
+
+
+def test_zoom_window_finds_the_chatter() -> None:
+    t = np.arange(1000) * 0.01
+    y = np.sin(t)
+    y[500:530] += 0.3 * (-1.0) ** np.arange(30)  # 30 ticks of switching at t = 5.00-5.29 s
+    lo, hi = run_plots.zoom_window(t, y)
+    assert lo <= 5.0 and hi >= 5.29
+    assert hi - lo == pytest.approx((run_plots.ZOOM_TICKS - 1) * 0.01)
+    assert run_plots.zoom_window(t[:20], y[:20]) == (0.0, pytest.approx(0.19))
+
+
+@pytest.mark.parametrize("physics", [False, True])
+def test_inputs_has_an_omega_zoom_marked_on_the_full_panel(physics: bool,
+                                                           close_figures: None) -> None:
+    tr = synthetic(K=300, physics=physics)
+    tr.data["u"][150:180, 0, 1] += 0.5 * (-1.0) ** np.arange(30)  # chatter at t = 1.50-1.79 s
+    fig = run_plots.inputs_figure(tr, cfg())
+    omega = [ax for ax in fig.axes if r"\omega" in ax.get_ylabel()]
+    assert len(omega) == 2
+    full, zoom = sorted(omega, key=lambda ax: np.ptp(ax.get_xlim()), reverse=True)
+    lo, hi = zoom.get_xlim()
+    assert tr.t[0] <= lo < hi <= tr.t[-1]
+    assert lo <= 1.5 and hi >= 1.79 and hi - lo < 0.25 * (tr.t[-1] - tr.t[0])
+    assert full.get_xlim()[0] <= tr.t[0] and full.get_xlim()[1] >= tr.t[-1]
+    marked = [p for p in full.patches if isinstance(p, Rectangle)
+              and p.get_x() == pytest.approx(lo) and p.get_width() == pytest.approx(hi - lo)]
+    assert len(marked) == 1
+    assert len(fig.axes) == (4 if physics else 3)
+
+
+def test_fig2_eso_is_not_hidden_under_asmdob(close_figures: None) -> None:
+    runs = runs_dict()
+    fig = compare_plots.compare_figure("fig2_path", runs)
+    path_ax, diff_ax = fig.axes
+    lines = {ln.get_label(): ln for ln in path_ax.get_lines()}
+    asmdob, eso = lines["PPC+ASMDOB"], lines["PPC+ESO"]
+    assert eso.get_linestyle() != asmdob.get_linestyle()
+    assert eso.get_marker() not in ("", "None", None)
+    assert eso.get_zorder() > asmdob.get_zorder()  # drawn above ...
+    assert eso.get_linewidth() < asmdob.get_linewidth()  # ... and thinner, both show
+    # the difference panel: ‖p_ESO − p_ASMDOB‖ over t, its maximum in the legend
+    q_a, q_e = runs["PPC+ASMDOB"][0].data["q"][:, 0], runs["PPC+ESO"][0].data["q"][:, 0]
+    dist = np.hypot(*(q_e[:, :2] - q_a[:, :2]).T)
+    (d_line,) = [ln for ln in diff_ax.get_lines() if ln.get_label().startswith("PPC+ESO")]
+    assert np.nanmax(d_line.get_ydata()) == pytest.approx(dist.max())
+    assert f"max {dist.max() * 1e3:.3g} mm" in d_line.get_label()
+    assert {ln.get_label().split(" (")[0] for ln in diff_ax.get_lines()} == {
+        "PPC+ESO", "SMC", "PID"}
+
+
+def test_fig3_zoom_is_a_column_and_the_legend_is_off_the_data(close_figures: None) -> None:
+    fig = compare_plots.compare_figure("fig3_observers", runs_dict())
+    assert len(fig.axes) == 6 and not any(ax.child_axes for ax in fig.axes)  # no insets
+    zooms = [ax for ax in fig.axes if ax.get_xlim() == pytest.approx((0.0, 1.0))]
+    assert len(zooms) == 3
+    fig.canvas.draw()
+    (legend,) = fig.legends
+    box = legend.get_window_extent()
+    assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+
+
+def test_fig7_violations_are_lanes_of_their_own_not_data(close_figures: None) -> None:
+    runs = runs_dict()
+    fig = compare_plots.compare_figure("fig7_funnel", runs)
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    errs = [ax for ax in shown if ax.get_yscale() == "log"]
+    strips = [ax for ax in shown if ax.get_yscale() == "linear"]
+    assert len(errs) == 3 and len(strips) == 3
+    assert all(not ax.collections for ax in errs)  # nothing drawn at y = 1e-6 among |e|
+    total = 0
+    for i, strip in enumerate(strips):
+        rects = [p.vertices for c in strip.collections for p in c.get_paths()]
+        labels = [t.get_text() for t in strip.get_yticklabels()]
+        for lane, (lab, (tr, _)) in enumerate(runs.items()):  # lanes top down, runs' order
+            n_viol = int((np.abs(tr.data["e"][:, 0, i]) >= plot_common.funnel_bound(tr)[:, i]
+                          ).sum())
+            assert labels[lane] == f"{lab}: {n_viol}"
+            mine = [v for v in rects if lane - 0.5 < v[:, 1].min() < v[:, 1].max() < lane + 0.5]
+            assert sum(np.ptp(v[:, 0]) for v in mine) == pytest.approx(n_viol * 0.01)
+            total += n_viol
+    assert total > 100  # SMC and PID leave the funnel: the strips are not all empty
+    (legend,) = fig.legends
+    fig.canvas.draw()
+    assert not any(legend.get_window_extent().overlaps(ax.get_window_extent()) for ax in shown)
+
+
+def sweep_inputs(n_axes: int, ss: float | None) -> tuple[dict, list[dict]]:
+    """A sweep spec and its records: ``n_axes`` grid axes, each run's steady-state max error
+    ``ss`` (``None``: a 2 s run with the steady state from 8 s, i.e. no window)."""
+    axes = [{"key": "floor.mu", "values": [0.3, 0.8]}, {"key": "trolleys", "values": [0, 1]}]
+    axes = axes[:n_axes]
+    steady = {"from_s": 8.0 if ss is None else 1.0, "max_abs_xy": ss, "rms_xy": ss}
+    rows = [{"params": {"floor.mu": mu, "trolleys": n}, "controller": "ppc",
+             "observer": "asmdob", "status": "ok", "failed": False,
+             "metrics": metrics(duration_s=2.0, steady_state=steady)}
+            for mu in (0.3, 0.8) for n in ((0, 1) if n_axes > 1 else (0,))]
+    return {"scenario": "tow_circle", "axes": axes, "repeats": 1}, rows
+
+
+@pytest.mark.parametrize("n_axes", [1, 2])
+@pytest.mark.parametrize("ss", [None, 0.01])
+def test_heatmap_says_why_the_steady_state_is_empty(n_axes: int, ss: float | None) -> None:
+    spec, rows = sweep_inputs(n_axes, ss)
+    fig = heatmaps.heatmap_figure(spec, rows, "ppc+asmdob")
+    panels = {ax.get_title(): ax for ax in fig.axes if ax.get_title()}
+    ss_ax = panels["steady-state max |e_xy| (m)"]
+    texts = " ".join(t.get_text().replace("\n", " ") for t in ss_ax.texts)
+    n_colorbars = len(fig.axes) - 3
+    if ss is None:
+        assert "no steady-state window: duration < steady_from (2 s < 8 s)" in texts
+        assert not ss_ax.images and not ss_ax.get_lines()
+        assert n_colorbars == (2 if n_axes == 2 else 0)  # held and RMS only
+    else:
+        assert "no steady-state window" not in texts
+        assert n_colorbars == (3 if n_axes == 2 else 0)
+        assert (len(ss_ax.images) if n_axes == 2 else len(ss_ax.get_lines())) == 1
+
+
+def test_heatmap_of_failed_runs_only() -> None:
+    spec, rows = sweep_inputs(2, 0.01)
+    for r in rows:
+        r["failed"], r["status"] = True, "diverged"
+    assert heatmaps.empty_reason("ss", rows) == "no finished run"
+    assert "no steady-state window" in heatmaps.empty_reason("ss", sweep_inputs(2, None)[1])

@@ -4,18 +4,23 @@
 
 ``spec`` and ``records`` are those of :mod:`atcr_mj.sweep` (``sweep.json`` holds both). The
 first grid axis is x, the second y; further axes and repeats are averaged per cell. With one
-axis the panels are line plots.
+axis the panels are line plots. A panel with no value at all says why (:func:`empty_reason`,
+e.g. runs shorter than ``steady_from`` have no steady-state window) instead of a colour bar.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..sweep.grid import fmt
 from ..sweep.record import method_of, metric, rms_xy
 from ..trace import atomic_write
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 PANELS = (("held", "funnel held (fraction)"), ("ss", "steady-state max |e_xy| (m)"),
           ("rms", "RMS |e_xy| (m), whole run"))
@@ -54,9 +59,43 @@ def cell_stats(spec: dict, rows: list[dict], method: str
     return xs, ys, stats
 
 
+def empty_reason(name: str, rows: list[dict]) -> str:
+    """Why panel ``name`` has no value in any cell, from the method's ``rows``: no finished
+    run, or (steady state) runs shorter than the start of the steady-state window."""
+    good = [r for r in rows if not r["failed"]]
+    if not good:
+        return "no finished run" if rows else "no run yet"
+    if name == "ss":
+        spans = [(metric(r["metrics"], ("duration_s",)),
+                  metric(r["metrics"], ("steady_state", "from_s"))) for r in good]
+        if all(d is not None and f is not None and d < f for d, f in spans):
+            d_max = max(d for d, _ in spans)
+            f_min = min(f for _, f in spans)
+            return (f"no steady-state window:\nduration < steady_from\n"
+                    f"({_short(d_max)} s < {_short(f_min)} s)")
+    return "no value recorded"
+
+
+def _empty_panel(ax, text: str) -> None:
+    """A panel without data: the reason in its middle, no ticks and no colour bar."""
+    ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=11, color="0.25",
+            transform=ax.transAxes)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_facecolor("0.96")
+
+
 def heatmap(spec: dict, rows: list[dict], method: str, path: Path) -> None:
+    """Write :func:`heatmap_figure` to ``path`` (atomically)."""
+    fig = heatmap_figure(spec, rows, method)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+
+
+def heatmap_figure(spec: dict, rows: list[dict], method: str) -> Figure:
     """Three panels over the first two axes (a line plot with one axis); failed runs are
-    left out of the error means, grey cells have no finished run."""
+    left out of the error means, grey cells have no finished run. A panel without any value
+    (e.g. the steady state of runs shorter than ``steady_from``) shows why, in place of an
+    all-grey map under a meaningless colour bar."""
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import LogNorm, Normalize
@@ -64,12 +103,17 @@ def heatmap(spec: dict, rows: list[dict], method: str, path: Path) -> None:
 
     axes = spec["axes"]
     xs, ys, stats = cell_stats(spec, rows, method)
+    mine = [r for r in rows if method_of(r) == method]
     fig = Figure(figsize=(15, 4.6), layout="constrained")
     FigureCanvasAgg(fig)
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
     for n, (name, title) in enumerate(PANELS):
         ax = fig.add_subplot(1, 3, n + 1)
         a = stats[name]
+        ax.set_title(title)
+        if not np.isfinite(a).any():
+            _empty_panel(ax, empty_reason(name, mine))
+            continue
         if len(axes) == 1:
             xv = xs if numeric else list(range(len(xs)))
             ax.plot(xv, a[0], "o-")
@@ -103,8 +147,7 @@ def heatmap(spec: dict, rows: list[dict], method: str, path: Path) -> None:
                                 ha="center", va="center", fontsize=7,
                                 color="white" if dark else "black")
         ax.set_xlabel(axes[0]["key"])
-        ax.set_title(title)
     extra = "" if len(axes) <= 2 else f", mean over {', '.join(a['key'] for a in axes[2:])}"
     fig.suptitle(f"{spec['scenario']} sweep: {method} (mean over {spec['repeats']} "
                  f"repeat(s){extra})")
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    return fig

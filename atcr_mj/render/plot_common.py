@@ -95,3 +95,26 @@ def finite_range(*arrays: Array) -> tuple[float, float] | None:
         return None
     allv = np.concatenate(vals)
     return float(allv.min()), float(allv.max())
+
+
+def spans(t: Array, mask: Array) -> list[tuple[float, float]]:
+    """``(start, width)`` of every run of consecutive ``True`` ticks of ``mask`` (for
+    ``broken_barh``): a tick lasts until the next one, the last tick one median period, so
+    a single violating tick still shows as a visible span."""
+    m = np.asarray(mask, dtype=bool)
+    if not m.any():
+        return []
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    ends = np.append(t[1:], t[-1] + dt)
+    edges = np.diff(np.concatenate([[0], m.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(t[a]), float(ends[b] - t[a])) for a, b in zip(starts, stops, strict=True)]
+
+
+def mark_window(ax, lo: float, hi: float) -> None:
+    """Mark ``[lo, hi]`` on a full-run panel, the window a zoom panel shows: shaded under the
+    data and its edges drawn above it (a window of a few ticks in a long run is thinner than
+    a pixel). No text: a label inside the axes would sit on the data."""
+    ax.axvspan(lo, hi, color="gold", alpha=0.3, lw=0, zorder=0.5, label="zoom window")
+    for x in (lo, hi):
+        ax.axvline(x, color="k", lw=0.8, zorder=6)

@@ -1,5 +1,6 @@
 """The PNG figures of one run (:func:`run_figures`): trajectory, errors in the funnel,
-disturbance estimate, inputs, and when recorded slip, localisation error and hitch force.
+disturbance estimate, inputs (with a zoom on the ticks where ω chatters most,
+:func:`inputs_figure`), and when recorded slip, localisation error and hitch force.
 
 Optional physics extras (wheel speeds, slip, trolleys) are drawn when present and skipped
 when absent.
@@ -12,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from ..trace import Trace
 from .plot_common import (
@@ -23,6 +25,7 @@ from .plot_common import (
     Array,
     finite_range,
     funnel_bound,
+    mark_window,
     need0,
     run0,
     save,
@@ -212,12 +215,48 @@ def _disturbance(trace: Trace, cfg: Any, path: Path) -> Path:
     return _finish(fig, axs, cfg, trace, "Disturbance estimate", path)
 
 
-def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:
+ZOOM_TICKS = 60
+"""Control ticks in the zoom panel of ``inputs.png``: few enough that each switch of a
+chattering ω is a visible step (at 1 kHz a 60 ms window, at 100 Hz 0.6 s)."""
+
+
+def zoom_window(t: Array, y: Array | None, ticks: int = ZOOM_TICKS) -> tuple[float, float]:
+    """``(t_lo, t_hi)`` of the ``ticks`` consecutive ticks where ``y`` chatters most: the most
+    reversals of direction, ties (and a smooth ``y``) decided by the largest total variation.
+    The whole run when it is shorter than ``ticks``."""
+    n = len(t)
+    if n == 0:
+        return 0.0, 1.0
+    if n <= ticks or y is None or len(y) != n:
+        return float(t[0]), float(t[min(ticks, n) - 1])
+    d = np.nan_to_num(np.diff(y))
+    rev = (np.sign(d[1:]) * np.sign(d[:-1]) < 0).astype(float)
+
+    def rolling(a: Array, w: int) -> Array:  # sums over windows of w, starting at 0 … n − ticks
+        c = np.concatenate([[0.0], np.cumsum(a)])
+        return (c[w:] - c[:-w])[: n - ticks + 1]
+
+    tv = rolling(np.abs(d), ticks - 1)
+    score = rolling(rev, ticks - 2) + 0.999 * tv / max(float(tv.max()), 1e-300)
+    lo = int(np.argmax(score))
+    return float(t[lo]), float(t[lo + ticks - 1])
+
+
+def inputs_figure(trace: Trace, cfg: Any) -> Figure:
+    """Commanded and applied ``v``, ``ω`` over the run, wheel speeds when recorded, and at
+    the bottom a zoom of ``ω`` on :data:`ZOOM_TICKS` ticks (marked on the full ``ω`` panel)
+    where a chattering command, a solid band at full scale, shows its individual switches."""
     t, u, ua = trace.t, run0(trace, "u"), run0(trace, "u_applied")
     ws, wc = run0(trace, "wheel_speed"), run0(trace, "wheel_cmd")
     sat = run0(trace, "saturated")
     wheels = ws is not None or wc is not None
-    fig, axs = plt.subplots(3 if wheels else 2, 1, figsize=FIGSIZE, sharex=True)
+    n_full = 3 if wheels else 2
+    fig = plt.figure(figsize=(FIGSIZE[0], FIGSIZE[1] * (n_full + 1.2) / 3), layout="constrained")
+    gs = fig.add_gridspec(2, 1, height_ratios=[n_full, 1.2])
+    top, bottom = fig.add_subfigure(gs[0]), fig.add_subfigure(gs[1])
+    axs = list(top.subplots(n_full, 1, sharex=True))  # v, ω[, wheels] over the run
+    zax = bottom.subplots()  # the zoom of ω
+    lo, hi = zoom_window(t, u[:, 1] if u is not None else None)
     for i, (ax, name) in enumerate(zip(axs[:2], ("v (m/s)", r"$\omega$ (rad/s)"), strict=True)):
         _shade_saturation(ax, t, sat, label=i == 0)
         if u is not None:
@@ -227,6 +266,24 @@ def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
         _mark_fault(ax, trace)
+    mark_window(axs[1], lo, hi)
+    _shade_saturation(zax, t, sat, label=False)
+    if u is not None:
+        zax.plot(t, u[:, 1], ".-", color="tab:blue", lw=0.8, ms=3, drawstyle="steps-post")
+    if ua is not None:
+        zax.plot(t, ua[:, 1], color="tab:orange", lw=1.0, ls="--", drawstyle="steps-post")
+    zax.set_xlim(lo, hi)
+    window = (t >= lo) & (t <= hi)
+    rng = finite_range(*(a[window, 1] for a in (u, ua) if a is not None))
+    if rng is not None:
+        pad = 0.08 * max(rng[1] - rng[0], 1e-6)
+        zax.set_ylim(rng[0] - pad, rng[1] + pad)
+    zax.set_ylabel(r"$\omega$ (rad/s), zoom")
+    zax.set_xlabel("t (s)")
+    zax.set_title(f"zoom: {int(window.sum())} control ticks, t = {lo:.4g}–{hi:.4g} s "
+                  "(marked above)", fontsize=9)
+    zax.grid(alpha=0.3)
+    _mark_fault(zax, trace)
     axs[0].legend(loc="upper right", fontsize=8)
     if wheels:
         ax = axs[2]
@@ -243,8 +300,11 @@ def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:
         ax.legend(loc="upper right", fontsize=7, ncol=4)
     axs[-1].set_xlabel("t (s)")
     fig.suptitle(_title(cfg, "Inputs") + _fault_note(trace), fontsize=10)
-    fig.tight_layout()
-    return save(fig, path)
+    return fig
+
+
+def _inputs(trace: Trace, cfg: Any, path: Path) -> Path:
+    return save(inputs_figure(trace, cfg), path)
 
 
 def _slip(trace: Trace, cfg: Any, path: Path) -> Path:
