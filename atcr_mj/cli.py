@@ -11,14 +11,35 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import scenarios
+from . import budget, scenarios
+from . import progress as progress_bars
+from .checks import cli_int
 from .config import CONTROLLERS, ENGINES, OBSERVERS, apply_override, help_config, parse_set
 from .config import validate as validate_config
+from .config.schema import ScenarioConfig
 from .errors import ConfigError
-from .trace import RENDERS
+from .trace import RENDERS, path_arg
 
 EXIT_OK, EXIT_VIOLATED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 EXIT_INTERRUPTED = 130  # Ctrl-C, as a shell reports SIGINT
+
+DESCRIPTION = """\
+atcr-mj: a MuJoCo validation harness for trajectory tracking of skid-steered autonomous
+trolley collection robots. It runs the prescribed-performance controller with its
+disturbance observer (PPC+ASMDOB, Xi et al., arXiv 2309.12660) and the baselines
+PPC+ESO, SMC and PID, on the paper's kinematic model and on a MuJoCo robot that skids,
+slips and tows trolleys, and checks the paper's claims."""
+
+EPILOG = """\
+start with:
+  atcr-mj list                  the scenarios, their engine and sensing
+  atcr-mj run tow_circle        one physics run: metrics.json, trace.npz, figures, video
+  atcr-mj compare paper_circle  the paper's Table 1 (four methods)
+  atcr-mj COMMAND --help        the options of one command
+
+exit codes: 0 ok, 1 funnel violated with --strict, 2 bad input (nothing written),
+3 diverged, 4 internal error, 130 interrupted.
+More: README.md and docs/exit-codes.md in the atcr-mj repository."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,9 +56,10 @@ def _common(p: argparse.ArgumentParser, single: bool) -> None:
         p.add_argument("--observer", help=f"one of {', '.join(OBSERVERS)}")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (dotted; repeatable); see --help-config")
-    p.add_argument("--seed", type=int, help="seed of all noise and random disturbances")
-    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/...)")
+    p.add_argument("--seed", type=cli_int(0), help="seed of all noise and random disturbances")
+    p.add_argument("--out", type=path_arg, help="output folder (default renders/<scenario>/...)")
     p.add_argument("--no-render", action="store_true", help="skip figures and video")
+    budget.add_yes(p)
     p.add_argument("--strict", action="store_true", help="exit 1 when the funnel is violated")
     p.add_argument("--help-config", action="store_true",
                    help="list every config key with type, default and meaning, then exit")
@@ -46,19 +68,24 @@ def _common(p: argparse.ArgumentParser, single: bool) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = _Parser(prog="atcr-mj", description=__doc__.splitlines()[0])
+    p = _Parser(prog="atcr-mj", description=DESCRIPTION, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"atcr-mj {__version__}")
-    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser, title="commands",
+                           metavar="COMMAND")
     sub.add_parser("list", help="list the scenarios")
     _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
     _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
     cal = sub.add_parser("calibrate", help="fit the skid-steer effective-track factor chi(mu)")
-    cal.add_argument("--out", type=Path, default=RENDERS / "calibration",
+    cal.add_argument("--out", type=path_arg, default=RENDERS / "calibration",
                      help="output folder of calibration.json and its plot "
                      "(default renders/calibration)")
     cal.add_argument("--install", action="store_true",
                      help="also replace the shipped calibration (models/calibration.json) "
-                     "that the mapper reads")
+                     "that the mapper reads (with robot.spec: the spec's calibration file)")
+    cal.add_argument("--set", action="append", default=[], metavar="robot.KEY=VALUE",
+                     help="robot to calibrate, e.g. robot.spec=my_robot.toml (robot.* keys "
+                     "only; repeatable)")
     from . import bench, sweep
 
     sweep.add_arguments(sub.add_parser("sweep", help="parameter sweep on batched physics"))
@@ -69,9 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
                                         "uncertainty box (held fractions, Wilson intervals)"))
     par = sub.add_parser("pareto", help="error against effort over each method's gain grid")
     par.add_argument("scenario", help="scenario name (see `atcr-mj list`)")
-    par.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/pareto)")
+    par.add_argument("--out", type=path_arg,
+                     help="output folder (default renders/<scenario>/pareto)")
     par.add_argument("--quick", action="store_true",
                      help="only the default and one neighbour of each method's grid")
+    for cmd in sub.choices.values():  # every command, without touching its own options
+        cmd.add_argument("-q", "--quiet", action="store_true",
+                         help="no progress bars or per-step lines (results and errors print)")
     return p
 
 
@@ -87,6 +118,33 @@ def resolve(args: argparse.Namespace):
     return validate_config(cfg)
 
 
+def _scenario_list() -> str:
+    """``atcr-mj list``: one line per scenario with its engine and sensing mode."""
+    lines = [f"{'scenario':18s} {'engine':10s} {'sensing':10s} description"]
+    for name, fn in sorted(scenarios.REGISTRY.items()):
+        c = fn()
+        lines.append(f"{name:18s} {c.engine:10s} {c.sensing.mode:10s} {c.description}")
+    return "\n".join(lines)
+
+
+def summary_line(cfg: ScenarioConfig, m: dict) -> str:
+    """The one-line result of ``atcr-mj run``: status, RMS error, steady state and the
+    estimate's settle time, each number with its unit (3 significant figures)."""
+    from .fmt import mm, sig
+
+    ss = m["steady_state"]
+    ss_txt = (mm(ss["max_abs_xy"]) if ss["max_abs_xy"] is not None
+              else f"n/a ({ss.get('note') or 'no steady-state window'})")
+    line = (f"{cfg.name} [{cfg.engine} {cfg.controller}+{cfg.observer}] status={m['status']}"
+            f" rms x={mm(m['error']['x']['rms'])} y={mm(m['error']['y']['rms'])}"
+            f" ss_max={ss_txt}")
+    if cfg.observer != "none":
+        est = m["estimation"]
+        line += (f" settle={sig(est['settle_s'])} s" if est["settled"]
+                 else " settle=never")
+    return line
+
+
 def _exit_code(statuses: list[str], strict: bool) -> int:
     if "diverged" in statuses:
         return EXIT_DIVERGED
@@ -97,26 +155,31 @@ def _exit_code(statuses: list[str], strict: bool) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command; returns the exit code (see the module docstring, docs/exit-codes.md)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:  # bare `atcr-mj`: the commands and where to start, not argparse's one line
+        sys.stderr.write(build_parser().format_help()
+                         + "\natcr-mj: error: no command given (one of the commands above)\n")
+        return EXIT_BAD_INPUT
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2, one line printed)
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    progress_bars.set_quiet(args.quiet)
     try:
         if args.cmd == "list":
-            for name, fn in sorted(scenarios.REGISTRY.items()):
-                print(f"{name:18s} {fn().description}")
+            print(_scenario_list())
             return EXIT_OK
         if args.cmd == "calibrate":
-            from .calibrate import calibrate
+            from .calibrate import calibrate, robot_from_sets
 
-            cal = calibrate(args.out, install=args.install)
+            cal = calibrate(args.out, install=args.install, robot=robot_from_sets(args.set))
             for mu in sorted({r["mu"] for r in cal["rows"]}):
                 chis = [r["chi"] for r in cal["rows"] if r["mu"] == mu]
                 print(f"mu={mu:.2f} chi={sum(chis) / len(chis):.3f} (ideal-track yaw ratio "
                       f"{1 / (sum(chis) / len(chis)):.3f})")
             print(f"fit chi(mu) = polyval({[round(c, 4) for c in cal['chi_poly']]}, mu), "
                   f"rms {cal['fit_rms']:.3f} -> {args.out / 'calibration.json'}"
-                  + (", installed as models/calibration.json" if args.install else ""))
+                  + (f", installed as {cal['installed']}" if args.install else ""))
             return EXIT_OK
         if args.cmd == "verify":
             from . import verify
@@ -130,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             from .pareto import pareto
 
             out = args.out or RENDERS / args.scenario / "pareto"
-            pareto(args.scenario, out, quick=args.quick, progress=sys.stderr.isatty())
+            pareto(args.scenario, out, quick=args.quick, progress=progress_bars.enabled())
             print((out / "pareto.md").read_text())
             print(f"-> {out}")
             return EXIT_OK
@@ -138,7 +201,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.help_config:
             print(help_config(cfg))
             return EXIT_OK
-        progress = sys.stderr.isatty()
+        from .compare import method_configs
+
+        runs = [cfg] if args.cmd == "run" else [c for _, c in method_configs(cfg)]
+        budget.check(budget.estimate([[c] for c in runs], render=not args.no_render),
+                     "duration", args.yes)
+        progress = progress_bars.enabled()
         from .trace import check_out_dir
 
         if args.out is not None:
@@ -148,11 +216,8 @@ def main(argv: list[str] | None = None) -> int:
 
             out = args.out or RENDERS / cfg.name / f"{cfg.engine}-{cfg.controller}-{cfg.observer}"
             res = run(cfg, out, render=not args.no_render, progress=progress)
-            m = res.metrics
-            print(f"{cfg.name} [{cfg.engine} {cfg.controller}+{cfg.observer}] status={m['status']}"
-                  f" rms x={m['error']['x']['rms']:.4f} y={m['error']['y']['rms']:.4f}"
-                  f" ss_max={m['steady_state']['max_abs_xy']} -> {out}")
-            return _exit_code([m["status"]], args.strict)
+            print(f"{summary_line(cfg, res.metrics)} -> {out}")
+            return _exit_code([res.metrics["status"]], args.strict)
         from .compare import compare
 
         out = args.out or RENDERS / cfg.name / f"compare-{cfg.engine}"

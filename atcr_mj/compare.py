@@ -12,7 +12,10 @@ import csv
 import io
 from pathlib import Path
 
+from . import outdir
+from . import progress as progress_bars
 from .config import ScenarioConfig, validate
+from .fmt import mm
 from .run import RunResult, run, write_json
 from .trace import atomic_write
 
@@ -54,9 +57,12 @@ def table_rows(results: dict[str, RunResult], with_paper: bool) -> list[list]:
 
 
 def table_markdown(rows: list[list]) -> str:
-    head = "| Method | " + " | ".join(COLUMNS) + " |\n|---|" + "---|" * len(COLUMNS) + "\n"
+    """Table 1's rows and columns in millimetres, 4 significant figures: the paper's values
+    (4 decimals in metres) print unchanged and the physics runs' millimetre errors readably."""
+    head = ("| Method | " + " | ".join(f"{c} (mm)" for c in COLUMNS) + " |\n|---|"
+            + "---|" * len(COLUMNS) + "\n")
     return head + "".join(
-        "| " + " | ".join([r[0]] + [f"{v:.4f}" for v in r[1:]]) + " |\n" for r in rows
+        "| " + " | ".join([r[0]] + [mm(v, 4, unit=False) for v in r[1:]]) + " |\n" for r in rows
     )
 
 
@@ -72,12 +78,25 @@ def table_csv(rows: list[list]) -> str:
 def compare(
     cfg: ScenarioConfig, out_dir: Path | None, render: bool = True, progress: bool = False
 ) -> dict[str, RunResult]:
-    """Run the four methods of Table 1 on ``cfg`` and write the comparison to ``out_dir``."""
-    configs = method_configs(cfg)
+    """Run the four methods of Table 1 on ``cfg`` and write the comparison to ``out_dir``.
+
+    The comparison owns ``out_dir`` as a run owns its folder (:func:`atcr_mj.outdir.claim`):
+    afterwards it holds this comparison's table, ``compare.json``, report and figures only
+    (each method's subfolder is that run's own), and a user's other files stay.
+    """
+    configs = method_configs(cfg)  # every config validated before the folder is touched
+    with outdir.claim(out_dir, outdir.COMPARE_OUTPUTS):
+        return _compare(cfg, configs, out_dir, render, progress)
+
+
+def _compare(cfg: ScenarioConfig, configs: list[tuple[str, ScenarioConfig]],
+             out_dir: Path | None, render: bool, progress: bool) -> dict[str, RunResult]:
+    """The runs of :func:`compare`, then its table, ``compare.json``, figures and report."""
     results: dict[str, RunResult] = {}
-    for label, c in configs:
+    for i, (label, c) in enumerate(configs, 1):
         sub = out_dir / label.lower().replace("+", "-") if out_dir else None
-        results[label] = run(c, sub, render=render, progress=progress)
+        with progress_bars.stage(f"{label} ({i}/{len(configs)})"):  # which method runs
+            results[label] = run(c, sub, render=render, progress=progress)
     if out_dir is None:
         return results
     rows = table_rows(results, with_paper=cfg.name == "paper_circle")

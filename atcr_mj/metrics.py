@@ -5,12 +5,17 @@ All tracking errors are those of the *true* pose ``q`` (the controller sees the 
 
 * ``error.{x,y,theta}.{rms,max,mean}`` — statistics of the absolute error ``|e_i(t)|`` over
   the whole run, as in the paper's Table 1 (``e_3 = wrap(θ − φ)``).
-* ``steady_state.max_abs_xy`` — ``max_t max(|e_x|, |e_y|)`` for ``t ≥ steady_state.from_s``.
+* ``steady_state.max_abs_xy`` — ``max_t max(|e_x|, |e_y|)`` for ``t ≥ steady_state.from_s``,
+  ``rms_xy`` the RMS of ``e_x, e_y`` there. A run shorter than ``from_s`` has no steady-state
+  window: both are ``None`` and ``steady_state.note`` says so (``None`` otherwise).
 * ``funnel`` — ``held`` (no control tick with ``|e_i| ≥ ε_i ρ_i`` on any axis), the number of
   violating ticks per axis and in all, the first violation time and ``min_margin``
   (``min 1 − |e_i|/(ε_i ρ_i)``).
 * ``estimation.rmse.{x,y,theta}`` — RMS of ``d̂ − d_true`` per channel; ``settle_s`` — the time
-  after which ``max_i |d̂_i − d_true,i|`` stays below ``settle_tol`` (``null`` if never).
+  after which ``max_i |d̂_i − d_true,i|`` stays below ``settle_tol`` to the end of the run, and
+  ``settled`` whether it does: ``settle_s`` is ``None`` and ``settled`` false when the error is
+  outside the tolerance (or not finite) at the last tick or inside it only at the last tick —
+  never the duration standing in for "did not settle" (:func:`settle_time`).
 * physics runs only: ``slip.longitudinal_mean`` (mean |slip ratio| over wheels and moving
   ticks), ``slip.lateral_mean`` (mean |body side-slip velocity|, m/s), ``slip.yaw_rate_ratio``
   (median of measured / applied yaw rate where |ω| > 0.1 rad/s), and ``saturation_fraction``
@@ -42,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 from .control.kinematics import wrap_angle
+from .fmt import given
 from .trace import AXES, Trace
 
 
@@ -92,6 +98,31 @@ def _effort(trace: Trace) -> tuple[dict, dict]:
     return effort, smooth
 
 
+def settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
+    """The first tick from which ``max_i |err_i| < tol`` holds at every later tick, or
+    ``None`` when it does not settle: outside ``tol`` (or not finite) at the last tick, or
+    inside only at the last tick (a settle time equal to the duration would claim a settled
+    estimate on the evidence of one sample)."""
+    bad = ~(np.abs(err).max(axis=1) < tol)  # NaN counts as outside
+    if not len(t) or not bad.any():
+        return 0.0 if len(t) else None
+    first_good = int(np.nonzero(bad)[0][-1]) + 1
+    return float(t[first_good]) if first_good < len(t) - 1 else None
+
+
+def _steady_state(t: np.ndarray, e: np.ndarray, steady_from: float) -> dict:
+    """``steady_state`` of the errors ``e`` from ``steady_from``; when the run ends before
+    it there is no window: the values are ``None`` and ``note`` says why (else ``None``)."""
+    ss = t >= steady_from
+    if not ss.any():
+        end = float(t[-1]) if len(t) else 0.0
+        return {"from_s": steady_from, "max_abs_xy": None, "rms_xy": None,
+                "note": f"duration {given(end)} s < steady_from {given(steady_from)} s: "
+                        "no steady-state window"}
+    return {"from_s": steady_from, "max_abs_xy": float(np.abs(e[ss, :2]).max()),
+            "rms_xy": float(np.sqrt(np.mean(e[ss, :2] ** 2))), "note": None}
+
+
 def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
     """Metrics of run 0 of ``trace`` (see the module docstring)."""
     t = trace.t
@@ -99,12 +130,7 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
     bound = trace["bound"][:, 0]
     out: dict = {"duration_s": float(t[-1]) if len(t) else 0.0, "ticks": int(len(t))}
     out["error"] = {ax: _stats(e[:, i]) for i, ax in enumerate(AXES)}
-    ss = t >= steady_from
-    out["steady_state"] = {
-        "from_s": steady_from,
-        "max_abs_xy": float(np.abs(e[ss, :2]).max()) if ss.any() else None,
-        "rms_xy": float(np.sqrt(np.mean(e[ss, :2] ** 2))) if ss.any() else None,
-    }
+    out["steady_state"] = _steady_state(t, e, steady_from)
     viol = np.abs(e) >= bound
     margin = 1.0 - np.abs(e) / bound
     any_v = viol.any(axis=1)
@@ -117,16 +143,11 @@ def compute(trace: Trace, steady_from: float, settle_tol: float) -> dict:
         "min_margin_axis": {ax: float(margin[:, i].min()) for i, ax in enumerate(AXES)},
     }
     err = trace["d_hat"][:, 0] - trace["d_true"][:, 0]
-    bad = np.abs(err).max(axis=1) >= settle_tol
-    if not bad.any():
-        settle = 0.0
-    elif bad[-1]:
-        settle = None
-    else:
-        settle = float(t[np.nonzero(bad)[0][-1] + 1])
+    settle = settle_time(t, err, settle_tol)
     out["estimation"] = {
         "rmse": {ax: float(np.sqrt(np.mean(err[:, i] ** 2))) for i, ax in enumerate(AXES)},
         "settle_s": settle,
+        "settled": settle is not None,
         "settle_tol": settle_tol,
     }
     if "q_est" in trace.data:

@@ -37,6 +37,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from . import progress as progress_bars
 from . import scenarios
 from .config import leaves
 from .jsonsafe import plain
@@ -168,8 +169,9 @@ def pareto(scenario: str, out: Path | str, quick: bool = False,
                 if q is None:
                     continue
                 grid = q
-            rows = sweep(scenario, grid, [method], nthread=nthread, progress=progress,
-                         out=out / "sweeps" / f"{g}-{mname}{'-quick' if quick else ''}")
+            with progress_bars.stage(f"{mname} {g}"):  # names the sweep's bar
+                rows = sweep(scenario, grid, [method], nthread=nthread, progress=progress,
+                             out=out / "sweeps" / f"{g}-{mname}{'-quick' if quick else ''}")
             pts += [point(r, g, keys) for r in rows]
         # one point per distinct config (grids may overlap)
         uniq: dict[str, dict] = {}
@@ -178,8 +180,9 @@ def pareto(scenario: str, out: Path | str, quick: bool = False,
         pts = list(uniq.values())
         d = uniq.get(json.dumps(dflt, sort_keys=True))
         if d is None:  # the default config is no grid point: run it
-            rec = sweep(scenario, {}, [method], nthread=nthread, progress=progress,
-                        out=out / "sweeps" / f"defaults-{mname}")[0]
+            with progress_bars.stage(f"{mname} defaults"):
+                rec = sweep(scenario, {}, [method], nthread=nthread, progress=progress,
+                            out=out / "sweeps" / f"defaults-{mname}")[0]
             d = point(rec, "defaults", keys)
             pts.append(d)
         d["default"] = True

@@ -12,11 +12,12 @@ torques, hitch force) under their own names.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .outdir import atomic_path
 
 Array = np.ndarray
 
@@ -119,37 +120,49 @@ class Trace:
         return cls(t, data, lengths=np.array([len(t)]))
 
 
-def check_out_dir(out: str | Path) -> None:
-    """Raise ``ConfigError("--out", …)`` unless ``out`` is, or can be created as, a folder.
+def check_out_dir(out: str | Path, field: str = "--out") -> None:
+    """Raise ``ConfigError(field, …)`` unless ``out`` is, or can be created as, a folder.
 
-    Called before a run starts, so that a bad ``--out`` costs nothing and loses nothing.
+    Called before a run starts, so that a bad ``--out`` costs nothing and loses nothing. The
+    nearest existing folder on the path is probed by creating (and at once removing) an empty
+    temporary folder in it: ``os.access`` says yes to root for ``/proc`` or a read-only mount.
     """
+    import tempfile
+
     from .errors import ConfigError
 
-    for p in (Path(out), *Path(out).parents):
-        if p.exists():
+    out = Path(out)
+    for p in (out, *out.parents):
+        try:
+            if not p.exists():
+                continue
             if not p.is_dir():
-                raise ConfigError("--out", f"{p} exists and is not a folder")
-            if not os.access(p, os.W_OK):
-                raise ConfigError("--out", f"{p} is not writable")
-            return
+                raise ConfigError(field, f"{p} exists and is not a folder; allowed: a folder "
+                                  "path (existing, or one that can be created)")
+            os.rmdir(tempfile.mkdtemp(prefix=".atcr-mj-probe-", dir=p))
+        except OSError as exc:
+            raise ConfigError(field, f"{out} cannot be created or written: {p}: "
+                              f"{exc.strerror or exc}; allowed: a writable folder") from None
+        return
+
+
+def path_arg(text: str) -> Path:
+    """argparse ``type`` of ``--out``/``--json``: a non-empty path (``--out ""`` would be the
+    current folder, where a run's files would land among the user's)."""
+    import argparse
+
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty; allowed: a folder or file path "
+                                         "(`.` for the current folder)")
+    return Path(text)
 
 
 def atomic_write(path: str | Path, write) -> None:
-    """Call ``write(fileobj)`` on a temporary file in the same folder, then rename it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
+    """Call ``write(fileobj)`` on a temporary file beside ``path`` (fsynced), then rename it
+    onto ``path`` (:func:`atcr_mj.outdir.atomic_path`: the usual file mode, 0644 under umask
+    022, and a killed run's leftover is removed by the next run into the folder)."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

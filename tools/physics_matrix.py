@@ -6,7 +6,8 @@ For each scenario it runs one sweep (:func:`atcr_mj.sweep.sweep`) over ``floor.m
 ``trolleys`` with PPC+ASMDOB, PPC+ESO and PID (realistic sensing, calibrated mapper at its
 configured μ) and prints one markdown row per case: funnel held, steady-state max |e_xy|,
 RMS of |e_xy| (true pose), PID/PPC RMS ratio, observer RMSE per channel of the ASMDOB and the
-ESO, the localisation RMSE and the peak hitch force. The sweep's files (rows, CSV, heatmaps)
+ESO, the localisation RMSE and the peak hitch force; lengths in mm, 3 significant figures
+(:mod:`atcr_mj.fmt`). The sweep's files (rows, CSV, heatmaps)
 go to a temporary folder: every call computes afresh.
 """
 
@@ -17,18 +18,19 @@ import tempfile
 from pathlib import Path
 
 from atcr_mj import sweep as sw
+from atcr_mj.fmt import mm, sig
 
 SCENARIOS = ("tow_circle", "airport_route")
 GRID = {"floor.mu": [0.3, 0.5, 0.8], "trolleys": [0, 3]}
 METHODS = [("ppc", "asmdob"), ("ppc", "eso"), ("pid", "none")]
-HEADER = ("| scenario | μ | trolleys | PPC+ASMDOB held | PPC ss max | PPC RMS | PID held | PID ss "
-          "max | PID RMS | PID/PPC RMS | obs. RMSE x/y/θ ASMDOB | ESO | loc. RMSE xy | hitch peak "
-          "(N) |\n|" + "---|" * 14)
+HEADER = ("| scenario | μ | trolleys | PPC+ASMDOB held | PPC ss max (mm) | PPC RMS (mm) | "
+          "PID held | PID ss max (mm) | PID RMS (mm) | PID/PPC RMS | obs. RMSE x/y/θ ASMDOB "
+          "(m/s, rad/s) | ESO | loc. RMSE xy (mm) | hitch peak (N) |\n|" + "---|" * 14)
 
 
 def _est(m: dict) -> str:
     e = m["estimation"]["rmse"]
-    return f"{e['x']:.3f}/{e['y']:.3f}/{e['theta']:.3f}"
+    return "/".join(sig(e[a], 2) for a in ("x", "y", "theta"))
 
 
 def table_row(name: str, mu: float, n: int, by_method: dict[str, dict]) -> str:
@@ -36,12 +38,13 @@ def table_row(name: str, mu: float, n: int, by_method: dict[str, dict]) -> str:
     ppc, eso, pid = (by_method[f"{c}+{o}"] for c, o in METHODS)
     rms_ppc, rms_pid = sw.rms_xy(ppc), sw.rms_xy(pid)
     yes = {True: "yes", False: "**no**"}
+    ratio = None if rms_ppc is None or rms_pid is None else rms_pid / rms_ppc
     return (f"| {name} | {mu} | {n} | {yes[ppc['funnel']['held']]} | "
-            f"{ppc['steady_state']['max_abs_xy']:.4f} | {rms_ppc:.4f} | "
-            f"{yes[pid['funnel']['held']]} | {pid['steady_state']['max_abs_xy']:.4f} | "
-            f"{rms_pid:.4f} | {rms_pid / rms_ppc:.2f} | {_est(ppc)} | {_est(eso)} | "
-            f"{ppc['localization']['rmse_xy']:.4f} | "
-            f"{sw.metric(ppc, ('hitch_force', 'peak')) or 0.0:.0f} |")
+            f"{mm(ppc['steady_state']['max_abs_xy'], unit=False)} | {mm(rms_ppc, unit=False)} | "
+            f"{yes[pid['funnel']['held']]} | {mm(pid['steady_state']['max_abs_xy'], unit=False)} | "
+            f"{mm(rms_pid, unit=False)} | {sig(ratio)} | {_est(ppc)} | {_est(eso)} | "
+            f"{mm(ppc['localization']['rmse_xy'], unit=False)} | "
+            f"{sig(sw.metric(ppc, ('hitch_force', 'peak')) or 0.0)} |")
 
 
 def matrix(name: str, out: Path) -> list[str]:

@@ -6,6 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..checks import cli_float, cli_int
+from ..errors import ConfigError
+from ..trace import check_out_dir
 from .common import DEFAULTS, TARGETS
 from .timing import run_bench
 
@@ -39,22 +42,44 @@ def format_report(res: dict) -> str:
     return "\n".join(lines)
 
 
+MAX_NSIM = 4096  # simulations per batch: ~2 MB of MuJoCo model and data each
+MAX_SECONDS = 3600.0  # simulated seconds per run (the default is 4)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``atcr-mj bench``; each number is range-checked by argparse (exit 2,
+    one line naming the option) before anything runs."""
     p.add_argument("--json", type=Path, help="write ratios, timings and config to this file")
-    p.add_argument("--nsim", type=int, default=DEFAULTS["nsim"],
-                   help="simulations per batch (default %(default)s)")
-    p.add_argument("--seconds", type=float, default=DEFAULTS["seconds"],
-                   help="simulated seconds per run (default %(default)s)")
-    p.add_argument("--repeats", type=int, default=DEFAULTS["repeats"],
-                   help="repetitions; ratios use medians (default %(default)s)")
-    p.add_argument("--nthread", type=int, default=0,
+    p.add_argument("--nsim", type=cli_int(1, MAX_NSIM), default=DEFAULTS["nsim"],
+                   help=f"simulations per batch, 1..{MAX_NSIM} (default %(default)s)")
+    p.add_argument("--seconds", type=cli_float(MAX_SECONDS), default=DEFAULTS["seconds"],
+                   help=f"simulated seconds per run, (0, {MAX_SECONDS:g}] (default "
+                   "%(default)s)")
+    p.add_argument("--repeats", type=cli_int(1, 100), default=DEFAULTS["repeats"],
+                   help="repetitions, 1..100; ratios use medians (default %(default)s)")
+    p.add_argument("--nthread", type=cli_int(0, 1024), default=0,
                    help="threads of the batch, 0 = all CPUs (default %(default)s)")
     p.add_argument("--no-render", action="store_true", help="skip the render frame rate")
-    p.add_argument("--render-frames", type=int, default=90, help="frames to time (default 90)")
+    p.add_argument("--render-frames", type=cli_int(1, 100000), default=90,
+                   help="frames to time, 1..100000 (default 90)")
+
+
+def check_json_path(path: Path) -> None:
+    """Refuse (``--json``) a path that cannot become the report file, before the bench runs:
+    an existing folder, or a parent that is not a creatable, writable folder."""
+    if str(path).strip() in ("", "."):
+        raise ConfigError("--json", "must be a file path, got an empty path")
+    if path.is_dir():
+        raise ConfigError("--json", f"{path} is a folder; allowed: a file path (e.g. "
+                          f"{path / 'bench.json'})")
+    check_out_dir(path.parent)
 
 
 def cli(args: argparse.Namespace) -> int:
     from ..run import write_json
+
+    if args.json is not None:
+        check_json_path(Path(args.json))
 
     res = run_bench(args.nsim, args.seconds, args.repeats, args.nthread,
                     render=not args.no_render, render_frames=args.render_frames,

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import statistics
+from collections.abc import Callable
 from typing import TypedDict
 
+from .. import progress as progress_bars
 from .common import (
     DEFAULTS,
     MU_RANGE,
@@ -51,17 +53,40 @@ def _ratios(s: dict[str, float]) -> dict[str, float]:
     }
 
 
+def _measure(tasks: dict[str, Callable[[], dict[str, float]]], repeats: int,
+             warm_up: Callable[[], None], bar: progress_bars.Bar,
+             log: Callable[[str], object] | None) -> dict[str, list[dict[str, float]]]:
+    """The warm-up, then every task ``repeats`` times, interleaved; one bar step each and a
+    ``log`` line per measurement, printed above the bar (none when quiet)."""
+    bar.set_postfix_str("warm-up")
+    warm_up()
+    bar.update()
+    runs: dict[str, list[dict[str, float]]] = {k: [] for k in tasks}
+    for r in range(repeats):
+        for name, fn in tasks.items():
+            bar.set_postfix_str(f"rep {r + 1}/{repeats} {name}")
+            res = fn()
+            runs[name].append(res)
+            bar.update()
+            if log is not None and not progress_bars.quiet():
+                with progress_bars.writing():
+                    log(f"rep {r + 1}/{repeats} {name:<20} loop {res['loop']:7.3f} s  "
+                        f"cpu {res['loop_cpu']:7.3f} s  setup {res['setup']:6.3f} s")
+    return runs
+
+
 def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"],
               repeats: int = DEFAULTS["repeats"], nthread: int = 0, render: bool = True,
               render_frames: int = 90, closed_loop_threads: bool = True,
-              log=None) -> dict:
+              log: Callable[[str], object] | None = None, progress: bool = True) -> dict:
     """Run every measurement ``repeats`` times; return ``{"ratios", "timings", "config",
-    "render"}`` (see :mod:`atcr_mj.bench`). ``log`` gets one line per measurement."""
+    "render"}`` (see :mod:`atcr_mj.bench`). ``log`` gets one line per measurement (none when
+    :func:`atcr_mj.progress.quiet`); ``progress`` shows a bar over the measurements on a
+    terminal (:func:`atcr_mj.progress.enabled`)."""
     import mujoco
 
     if nsim < 1 or seconds <= 0 or repeats < 1:
         raise ValueError("nsim and repeats must be >= 1 and seconds > 0")
-    say = log or (lambda _msg: None)
     many, one = configs(nsim, seconds), configs(1, seconds, engine="mujoco")
     n_all = nthread if nthread > 0 else cpu_count()
     tasks = {
@@ -74,17 +99,19 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
     }
     if closed_loop_threads:
         tasks["closed_loop_1thread"] = lambda: harness(many, "batch", 1)
-    # warm-up: imports, calibration file, first compile; not recorded
-    short = configs(min(nsim, 2), 0.05)
-    bare_batch(short, nthread), harness(short), naive_loop(short)
-    harness(short[:1], "data"), bare_mj_step(short[0])
-    runs: dict[str, list[dict[str, float]]] = {k: [] for k in tasks}
-    for r in range(repeats):
-        for name, fn in tasks.items():
-            res = fn()
-            runs[name].append(res)
-            say(f"rep {r + 1}/{repeats} {name:<20} loop {res['loop']:7.3f} s  "
-                f"cpu {res['loop_cpu']:7.3f} s  setup {res['setup']:6.3f} s")
+
+    def warm_up() -> None:  # imports, calibration file, first compile; not recorded
+        short = configs(min(nsim, 2), 0.1)  # > the first lidar fix (sensing.fix_latency)
+        bare_batch(short, nthread), harness(short), naive_loop(short)
+        harness(short[:1], "data"), bare_mj_step(short[0])
+
+    with progress_bars.bar(1 + repeats * len(tasks) + int(render), "step", "bench",
+                           show=progress) as bar:
+        runs = _measure(tasks, repeats, warm_up, bar, log)
+        if render:
+            bar.set_postfix_str("render frame rate")
+            rend = render_fps(render_frames)
+            bar.update()
     timings: dict[str, Timing] = {}
     for name, rs in runs.items():
         loops, setups, cpus = ([x[k] for x in rs] for k in ("loop", "setup", "loop_cpu"))
@@ -120,8 +147,7 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         "timings": timings,
         "throughput": {k: steps / med[k] for k in ("bare_batch", "closed_loop", "naive_loop",
                                                     "bare_batch_1thread")},
-        "render": render_fps(render_frames) if render else {"available": False,
-                                                              "reason": "not measured"},
+        "render": rend if render else {"available": False, "reason": "not measured"},
         "config": {"scenario": SCENARIO, "nsim": nsim, "seconds": seconds, "repeats": repeats,
                    "nthread": nthread, "threads_used": n_all, "cpu_count": os.cpu_count(),
                    "cpus_available": cpu_count(), "mujoco": mujoco.__version__,

@@ -188,13 +188,63 @@ def type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+HELP_WIDTH = 100
+"""Longest line of :func:`help_config` (a meaning wraps onto indented lines)."""
+DEFAULT_WIDTH = 24
+"""Widest default shown; a longer one (a waypoint list) is cut, with its item count."""
+
+
+def _short_default(text: str, value: Any) -> str:
+    """The JSON default, cut to :data:`DEFAULT_WIDTH` characters with ``...`` (and the item
+    count of a list), so that one long default does not widen every row."""
+    if len(text) <= DEFAULT_WIDTH:
+        return text
+    tail = f"... ({len(value)} items)" if isinstance(value, (list, tuple)) else "..."
+    return text[:DEFAULT_WIDTH - len(tail)] + tail
+
+
 def help_config(cfg: ScenarioConfig) -> str:
-    table = [(k, type_name(tp), json.dumps(plain(v)), f.metadata.get("help", ""))
-            for k, tp, f, v in leaves(cfg)]
+    """Every key with its type, default and meaning, one row per key, lines of at most
+    :data:`HELP_WIDTH` characters: a long meaning continues on lines indented past the key
+    column, a long default is cut (``--set`` replaces it whole; metrics.json's ``config``
+    records it in full)."""
+    import textwrap
+
+    table = [(k, type_name(tp), _short_default(json.dumps(plain(v)), v),
+              " ".join(f.metadata.get("help", "").split())) for k, tp, f, v in leaves(cfg)]
     w = [max(len(r[i]) for r in table) for i in range(3)]
     lines = [f"{'key':<{w[0]}}  {'type':<{w[1]}}  {'default':<{w[2]}}  meaning"]
-    lines += [f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in table]
+    for a, b, c, d in table:
+        head = f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  "
+        lines += textwrap.wrap(d, HELP_WIDTH, initial_indent=head,
+                               subsequent_indent=" " * (w[0] + 2),
+                               break_on_hyphens=False) or [head.rstrip()]
     return "\n".join(lines)
+
+
+# What each engine does not simulate: keys under these prefixes change nothing in its runs
+# (the kinematic engine is the paper's unicycle, without floor, robot body, trolleys or wheel
+# mapper, and it needs perfect sensing; the physics engines have no injected disturbance,
+# no kinematic input limits and no RK4 step). A sweep over such a key repeats one run.
+ENGINE_IGNORES: dict[str, tuple[tuple[str, ...], str]] = {
+    "kinematic": (("floor.", "robot.", "trolley.", "trolleys", "mapper.", "sensing."),
+                  "the kinematic engine has no friction, floor, robot body, trolleys, wheel "
+                  "mapper or sensing model"),
+    "mujoco": (("disturbance.", "limits.", "plant_dt"),
+               "the physics engines have no injected disturbance, kinematic input limits or "
+               "RK4 step"),
+}
+ENGINE_IGNORES["batch"] = ENGINE_IGNORES["mujoco"]
+
+
+def ignored_by(key: str, engine: str) -> str | None:
+    """Why ``engine`` ignores the config key ``key`` (``None`` if it uses it)."""
+    prefixes, why = ENGINE_IGNORES.get(engine, ((), ""))
+    if key == "sensing.mode":  # validate() checks it against the engine
+        return None
+    if any(key == p or (p.endswith(".") and key.startswith(p)) for p in prefixes):
+        return why
+    return None
 
 
 def to_dict(cfg: Any) -> dict:

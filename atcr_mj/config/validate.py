@@ -13,7 +13,8 @@ Each section (``ppc``, ``asmdob``, ``funnel``, ``sensing``, …) checks its own 
 dataclass that holds them (``check(prefix)``, also run at construction). This module adds
 the checks that need more than one section: the control period against the physics step
 (``control_dt``), the ASMDOB's explicit-Euler bound ``c1 h < 2``, the start inside the
-funnel, sensing against the engine, and the chain against the trolley's parts. Nothing is
+funnel, sensing against the engine and the time steps, the video window against the run,
+the chain against the trolley's parts, and a ``name`` that is safe as a folder name. Nothing is
 compiled or simulated: the physics step is read from the shipped robot MJCF.
 """
 
@@ -24,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ..checks import choice, positive
+from ..checks import choice, identifier, positive, shown
 from ..errors import ConfigError
 from ..world.robot import physics_dt
 from ..world.trolleys import trolley_parts_mass
@@ -64,7 +65,7 @@ def _check_steps(cfg: ScenarioConfig) -> None:
     if cfg.engine == "kinematic":
         step, name = cfg.plant_dt, "plant_dt"
     else:
-        step, name = physics_dt(), "the physics step (models/atcr.xml)"
+        step, name = physics_dt(cfg.robot.spec), "the physics step of the robot's MJCF"
     ratio = h / step
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ConfigError("control_dt", f"must be a whole multiple of {name} = {step:g} s "
@@ -83,12 +84,51 @@ def _check_chain(cfg: ScenarioConfig) -> None:
 
     n = cfg.trolleys
     if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= MAX_TROLLEYS:
-        raise ConfigError("trolleys", f"must be an integer in [0, {MAX_TROLLEYS}], got {n}")
+        raise ConfigError("trolleys", f"must be an integer in [0, {MAX_TROLLEYS}], got "
+                          f"{shown(n)}")
+    if n > 0 and cfg.engine != "kinematic":
+        from ..world.robot_spec import read_robot_spec
+
+        robot = read_robot_spec(cfg.robot.spec)
+        if not robot.has_hitch:
+            raise ConfigError("trolleys", f"the robot of {robot.name} has no hitch (hitch_site "
+                              f"or hitch_pos) to tow {n} trolleys; allowed: 0")
     if n > 0:
         least = trolley_parts_mass() + 0.5
         if not cfg.trolley.mass > least:
             raise ConfigError("trolley.mass", f"must be > {least:g} kg (wheels and forks + "
                               f"0.5 kg frame), got {cfg.trolley.mass}")
+
+
+def _check_window(cfg: ScenarioConfig) -> None:
+    """The video's ``[t_start, t_end]`` must overlap the run's ``[0, duration]``: a window
+    outside it has no frame, which the renderer would find only after the whole run."""
+    v, end = cfg.video, cfg.duration
+    if v.t_start > end or v.t_end < 0:
+        raise ConfigError("video.t_start" if v.t_start > end else "video.t_end",
+                          f"the video window [{v.t_start:g}, {v.t_end:g}] s must overlap the "
+                          f"run [0, {end:g}] s: allowed t_start <= duration = {end:g}, "
+                          "t_end >= 0")
+
+
+def _check_sensing(cfg: ScenarioConfig) -> None:
+    """Sensing against the engine and the time steps (realistic mode only): one fix per
+    sensing period at most, and a fix that arrives within the run."""
+    s = cfg.sensing
+    if cfg.engine == "kinematic" and s.mode != "perfect":
+        raise ConfigError("sensing.mode", f"{s.mode!r} needs a physics engine "
+                          "(mujoco, batch); allowed with the kinematic engine: perfect")
+    if s.mode == "perfect":
+        return
+    from ..world.robot import physics_dt
+
+    period = physics_dt(cfg.robot.spec) if cfg.observer_rate == "physics" else cfg.h
+    if s.fix_rate_hz * period > 1.0:
+        raise ConfigError("sensing.fix_rate_hz", f"must be <= the sensing rate 1/"
+                          f"{period:g} s = {1.0 / period:g} Hz, got {s.fix_rate_hz!r}")
+    if not s.fix_latency < cfg.duration:
+        raise ConfigError("sensing.fix_latency", f"must be < duration = {cfg.duration:g} s "
+                          f"(no fix would arrive), got {s.fix_latency!r}")
 
 
 def _check_initial(cfg: ScenarioConfig) -> None:
@@ -123,7 +163,11 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     choice("observer", cfg.observer, OBSERVERS)
     choice("observer_rate", cfg.observer_rate, OBSERVER_RATES)
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:
-        raise ConfigError("seed", f"must be an integer >= 0, got {cfg.seed}")
+        raise ConfigError("seed", f"must be an integer >= 0, got {shown(cfg.seed)}")
+    identifier("name", cfg.name)
+    if not isinstance(cfg.description, str) or not cfg.description.isprintable():
+        raise ConfigError("description", "must be one line of printable text (no newlines or "
+                          f"control characters), got {cfg.description!r:.80}")
     _finite(cfg)
     positive("duration", cfg.duration, " s")
     for name in _SECTIONS:
@@ -133,8 +177,7 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
         raise ConfigError("steady_from", f"must be >= 0 s, got {cfg.steady_from}")
     positive("settle_tol", cfg.settle_tol)
     _check_chain(cfg)
-    if cfg.engine == "kinematic" and cfg.sensing.mode != "perfect":
-        raise ConfigError("sensing.mode", f"{cfg.sensing.mode!r} needs a physics engine "
-                          "(mujoco, batch); allowed with the kinematic engine: perfect")
+    _check_window(cfg)
+    _check_sensing(cfg)
     _check_initial(cfg)
     return cfg

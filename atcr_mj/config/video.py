@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..checks import between, integer, nonneg, positive, shown
 from ..errors import ConfigError
 
 CAMERAS = ("track", "top", "both")
@@ -19,6 +20,11 @@ CAMERAS = ("track", "top", "both")
 # "both" is rendered on its own, so the limit applies to ``width``, not to ``2 * width``.
 MAX_FRAMEBUFFER = 16384
 CRF_RANGE = (0, 51)  # libx264's constant rate factor
+MAX_FPS = 240.0  # high-frame-rate video; the control runs at 100 Hz (physics) / 1 kHz
+MAX_MULTISAMPLE = 16  # MSAA samples: GL_MAX_SAMPLES of common GPUs (llvmpipe: 4)
+MAX_SEGMENTS = 10000  # overlay polyline segments (each one scene geom)
+GEOM_RANGE = (1000, 100000)  # mjvScene capacity: the scene's own geoms + overlays; ~0.5 kB each
+MAX_LINE_WIDTH = 50.0  # px at 480 px frame height
 
 
 @dataclass
@@ -64,22 +70,32 @@ class VideoConfig:
     def check(self, prefix: str = "video.") -> None:
         """Raise :class:`~atcr_mj.errors.ConfigError` naming the first bad field."""
         if self.camera not in CAMERAS:
-            raise ConfigError(prefix + "camera", f"unknown value {self.camera!r}; allowed: "
+            raise ConfigError(prefix + "camera", f"unknown value {shown(self.camera)}; allowed: "
                               + ", ".join(CAMERAS))
         for name in ("width", "height"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 16 or val % 2:
                 raise ConfigError(prefix + name,
-                                  f"must be an even number of pixels >= 16, got {val}")
+                                  f"must be an even number of pixels >= 16, got {shown(val)}")
             if val > MAX_FRAMEBUFFER:
                 raise ConfigError(prefix + name, f"must be <= {MAX_FRAMEBUFFER} pixels (the "
-                                  f"largest offscreen framebuffer), got {val}")
-        if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise ConfigError(prefix + "fps", f"must be > 0, got {self.fps}")
+                                  f"largest offscreen framebuffer), got {shown(val)}")
+        between(prefix + "fps", self.fps, 1e-3, MAX_FPS, " frames per simulated second")
         lo, hi = CRF_RANGE
-        if not lo <= self.crf <= hi:
+        if not (isinstance(self.crf, (int, float)) and lo <= self.crf <= hi):
             raise ConfigError(prefix + "crf", f"must be in [{lo}, {hi}] (H.264 constant rate "
                               f"factor, lower = better), got {self.crf}")
+        integer(prefix + "shadow_size", self.shadow_size, 16, MAX_FRAMEBUFFER, " px")
+        integer(prefix + "multisample", self.multisample, 0, MAX_MULTISAMPLE,
+                " MSAA samples (0 = off)")
+        integer(prefix + "path_segments", self.path_segments, 1, MAX_SEGMENTS)
+        integer(prefix + "trail_segments", self.trail_segments, 1, MAX_SEGMENTS)
+        integer(prefix + "max_geom", self.max_geom, *GEOM_RANGE, " scene geoms")
+        positive(prefix + "line_width", self.line_width, " px", upper=MAX_LINE_WIDTH)
+        nonneg(prefix + "trail_seconds", self.trail_seconds, " s")
+        positive(prefix + "track_distance", self.track_distance, " m")
+        between(prefix + "track_elevation", self.track_elevation, -90.0, 90.0, " deg")
+        nonneg(prefix + "top_margin", self.top_margin, " m")
         if math.isnan(self.t_start) or math.isnan(self.t_end) or self.t_start > self.t_end:
             raise ConfigError(prefix + "t_start", f"must be <= video.t_end, got t_start="
                               f"{self.t_start}, t_end={self.t_end}")

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from .. import progress as progress_bars
 from ..config.video import VideoConfig
+from ..outdir import atomic_path
 from ..trace import Trace
 from ..world.scene import Scene
 from .renderer import TraceRenderer
@@ -25,7 +25,8 @@ def _ffmpeg_ready() -> Any:
 
 def render_video(trace: Trace, cfg: Any, out_path: Path | str,
                  video: VideoConfig | None = None, scene: Scene | None = None) -> dict:
-    """Render ``trace`` to an H.264 MP4 at ``out_path`` (atomic: temp ``.mp4``, then rename).
+    """Render ``trace`` to an H.264 MP4 at ``out_path`` (atomic: a temporary file, then
+    rename; :func:`~atcr_mj.outdir.atomic_path`, as every other output).
 
     Returns ``{"frames", "seconds" (video length), "render_fps" (frames per second of
     scene update + render + overlays, encoding excluded), "wall_seconds", "trolleys_drawn",
@@ -37,30 +38,23 @@ def render_video(trace: Trace, cfg: Any, out_path: Path | str,
     video.check()
     mediapy = _ffmpeg_ready()
     out_path = Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.stem}.", suffix=".mp4")
-    os.close(fd)
     wall0 = time.perf_counter()
     render_s, n = 0.0, 0
-    try:
-        with TraceRenderer(trace, cfg, video, scene) as r:
-            n_trolleys = r.info.n_trolleys
-            times = r.frame_times()
-            if not len(times):
-                raise ValueError("no frames to render in the requested time window")
-            H, W, _ = video.frame_shape
-            with mediapy.VideoWriter(tmp, shape=(H, W), fps=video.fps, crf=video.crf) as w:
-                for t in times:
-                    a = time.perf_counter()
-                    img = r.frame(float(t))
-                    render_s += time.perf_counter() - a
-                    w.add_image(img)
-                    n += 1
-        os.replace(tmp, out_path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    # the temporary file's name ends in .tmp, so the container is given (-f mp4)
+    with atomic_path(out_path) as tmp, TraceRenderer(trace, cfg, video, scene) as r:
+        n_trolleys = r.info.n_trolleys
+        times = r.frame_times()
+        if not len(times):
+            raise ValueError("no frames to render in the requested time window")
+        H, W, _ = video.frame_shape
+        with mediapy.VideoWriter(tmp, shape=(H, W), fps=video.fps, crf=video.crf,
+                                 ffmpeg_args=["-f", "mp4"]) as w:
+            for t in progress_bars.track(times, "frame", "video"):
+                a = time.perf_counter()
+                img = r.frame(float(t))
+                render_s += time.perf_counter() - a
+                w.add_image(img)
+                n += 1
     return {
         "frames": n,
         "seconds": n / video.fps,

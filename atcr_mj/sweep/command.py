@@ -10,12 +10,14 @@ its values (:mod:`.grid`), runs :func:`~atcr_mj.sweep.driver.sweep` and prints t
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-from ..config import parse_set
+from .. import budget, scenarios
+from .. import progress as progress_bars
+from ..config import ScenarioConfig, parse_set
 from ..errors import ConfigError
+from ..trace import path_arg
 from .driver import RENDERS, sweep
 from .grid import parse_grid, parse_methods
 
@@ -45,33 +47,61 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "one per CPU)")
     p.add_argument("--chunk", type=int, default=0, help="at most N rows per simulate_many "
                    "call, i.e. per persisted step (0 = a whole batch group)")
-    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/sweep)")
+    p.add_argument("--out", type=path_arg,
+                   help="output folder (default renders/<scenario>/sweep)")
+    budget.add_yes(p)
 
 
-def parse_axes(texts: list[str]) -> dict[str, list]:
-    """The ``--grid`` options as ``{key: values}`` (a key given twice raises)."""
+def parse_axes(texts: list[str], cfg: ScenarioConfig | None = None) -> dict[str, list]:
+    """The ``--grid`` options as ``{key: values}`` (a key given twice raises; with ``cfg``,
+    the scenario on its engine, so does a key that engine ignores)."""
     grid: dict[str, list] = {}
     for text in texts:
-        key, values = parse_grid(text)
+        key, values = parse_grid(text, cfg)
         if key in grid:
             raise ConfigError(key, "given twice as --grid")
         grid[key] = values
     return grid
 
 
+def runs_now(n_now: int, n_all: int) -> str:
+    """How a resumable call got its ``n_all`` rows: ``n_now`` run by this call, the rest
+    reused from the folder's ``rows.jsonl`` (a resumed call re-runs nothing that finished)."""
+    return f"{n_now} run now, {n_all - n_now} reused from rows.jsonl"
+
+
+def check_budget(args: argparse.Namespace, grid: dict[str, list],
+                 methods: list[tuple[str, str]], fixed: dict, out: Path) -> None:
+    """Refuse a sweep too big for memory, or over the time limit without ``--yes``
+    (:mod:`atcr_mj.budget`): from the row count first, then from the planned rows."""
+    from .plan import expand, make_chunks
+
+    n = len(methods) * max(args.repeats, 0)
+    for values in grid.values():
+        n *= len(values)
+    budget.check_plan(n, "--grid", args.yes)
+    _, rows = expand(args.scenario, grid, methods, args.repeats, args.seed, fixed,
+                     args.engine)
+    budget.check_rows(rows, lambda todo: make_chunks(todo, args.chunk), out, "--grid",
+                      args.yes, "the grid, --repeats or the duration")
+
+
 def cli(args: argparse.Namespace) -> int:
     """Parse, run :func:`sweep`, print the envelope. Exit 0 even if some rows failed."""
-    grid = parse_axes(args.grid)
+    grid = parse_axes(args.grid, scenarios.with_engine(scenarios.get(args.scenario),
+                                                       args.engine))
     methods = parse_methods(args.method, args.controller, args.observer)
     fixed = dict(parse_set(args.set))
     out = args.out or RENDERS / args.scenario / "sweep"
+    check_budget(args, grid, methods, fixed, out)
     t0 = time.perf_counter()
+    ran: list[dict] = []  # the records computed by this call (the others come from the store)
     rows = sweep(args.scenario, grid, methods, repeats=args.repeats, seed=args.seed,
                  fixed=fixed, out=out, backend=args.backend, workers=args.workers,
-                 address=args.address, nthread=args.nthread, progress=sys.stderr.isatty(),
-                 chunk=args.chunk, engine=args.engine)
+                 address=args.address, nthread=args.nthread, progress=progress_bars.enabled(),
+                 chunk=args.chunk, engine=args.engine, on_chunk=ran.extend)
     print((out / "envelope.md").read_text())
     failed = sum(bool(r["failed"]) for r in rows)
-    print(f"{args.scenario}: {len(rows)} runs ({failed} failed) in "
-          f"{time.perf_counter() - t0:.1f} s -> {out}")
+    print(f"{args.scenario}: {len(rows)} runs ({failed} failed): {runs_now(len(ran), len(rows))}"
+          f" in {time.perf_counter() - t0:.1f} s -> {out}")
     return 0

@@ -17,12 +17,12 @@ from __future__ import annotations
 import functools
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .. import progress as progress_bars
 from ..errors import ConfigError
 from ..trace import RENDERS, check_out_dir
 from . import batch, ray_backend
@@ -87,17 +87,16 @@ def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: in
         done = store.finished({r.id for r in rows})
         todo = [r for r in rows if r.id not in done]
         last_fig, stale = time.monotonic(), bool(todo)
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(rows), initial=len(done), unit="run", file=sys.stderr)
-        try:
+        bar = progress_bars.bar(len(rows), "run", "sweep", show=progress, leave=True,
+                                initial=len(done))
+        # under the row bar, the closed loop of the running chunk (simulated time)
+        with bar, progress_bars.stage(simulations=progress):
             write_outputs(out, spec, list(done.values()), len(rows), figures=not todo)
             for chunk_rows, metrics in run_chunks(make_chunks(todo, chunk)) if todo else ():
                 recs = [make_record(r, m) for r, m in zip(chunk_rows, metrics, strict=True)]
                 store.append(recs)
                 done.update((r["id"], r) for r in recs)
+                bar.update(len(recs))
                 figs = (time.monotonic() - last_fig >= FIGURE_INTERVAL_S
                         or len(done) == len(rows))
                 write_outputs(out, spec, list(done.values()), len(rows), figures=figs)
@@ -105,13 +104,8 @@ def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: in
                     last_fig, stale = time.monotonic(), False
                 else:
                     stale = True
-                if bar is not None:
-                    bar.update(len(recs))
                 if on_chunk is not None:
                     on_chunk(recs)
             if stale:  # e.g. Ray lost a chunk: the figures of what did finish
                 write_outputs(out, spec, list(done.values()), len(rows))
-        finally:
-            if bar is not None:
-                bar.close()
     return sorted(done.values(), key=lambda r: r["index"])

@@ -20,13 +20,21 @@ from typing import Any
 
 import numpy as np
 
-from ..config import ScenarioConfig, apply_override, coerce, leaves
+from .. import budget
+from ..config import ScenarioConfig, apply_override, coerce, ignored_by, leaves, load_json
 from ..errors import ConfigError
 from ..jsonsafe import plain
 
-# Keys a grid axis or --set may not name: each row sets them itself.
-RESERVED = {"controller": "--controller/--method", "observer": "--observer/--method",
-            "seed": "--seed/--repeats"}
+# Keys a grid axis or --set may not name, and why: each row sets them itself, or the sweep
+# as a whole has one of them.
+RESERVED = {
+    "controller": "is set per row; use --controller/--method",
+    "observer": "is set per row; use --observer/--method",
+    "seed": "is set per row; use --seed/--repeats",
+    "engine": "is one per sweep (it picks the gains and what can be batched); use --engine",
+    "name": "is the scenario's name, not a parameter (it labels every row); sweep another "
+            "scenario by naming it",
+}
 
 
 def key_types(cfg: ScenarioConfig | None = None) -> dict[str, Any]:
@@ -37,7 +45,7 @@ def key_types(cfg: ScenarioConfig | None = None) -> dict[str, Any]:
 def check_key(key: str, types: dict[str, Any]) -> Any:
     """The annotation of ``key``; unknown keys get apply_override's nearest-key hint."""
     if key in RESERVED:
-        raise ConfigError(key, f"is set per row; use {RESERVED[key]}")
+        raise ConfigError(key, RESERVED[key])
     if key not in types:  # apply_override raises the unknown-key error with its hint
         apply_override(ScenarioConfig(), key, "")
         raise ConfigError(key, "unknown key; see --help-config")
@@ -85,6 +93,7 @@ def _range(key: str, tp: Any, spec: str) -> list:
         raise ConfigError(key, f"range count n must be an integer, got {parts[2]!r}") from None
     if n < 1:
         raise ConfigError(key, f"range a:b:n needs n >= 1, got {n}")
+    budget.check_plan(n, key, what=f"the range count n of {key}")  # before n values exist
     if not (math.isfinite(a) and math.isfinite(b)):
         raise ConfigError(key, f"range ends must be finite, got {spec!r}")
     vals = np.linspace(a, b, n)
@@ -99,22 +108,25 @@ def parse_grid(text: str, cfg: ScenarioConfig | None = None) -> tuple[str, list]
     """``KEY=a:b:n`` (n values, linspace inclusive) or ``KEY=v1,v2,...`` → ``(key, values)``.
 
     Values are coerced by the key's type (``trolleys`` gives ints); sequence keys take a JSON
-    list of values (``funnel.rho_inf=[[...],[...]]``). Raises :class:`ConfigError` naming
-    the key (or ``--grid`` when there is no ``=``).
+    list of values (``funnel.rho_inf=[[...],[...]]``). With ``cfg`` (the scenario on its
+    engine) a key that engine ignores is refused (:func:`atcr_mj.config.ignored_by`). Raises
+    :class:`ConfigError` naming the key (or ``--grid`` when there is no ``=``).
     """
     if "=" not in text:
         raise ConfigError("--grid", f"expected KEY=a:b:n or KEY=v1,v2,..., got {text!r}")
     key, spec = (s.strip() for s in text.split("=", 1))
     tp = check_key(key, key_types(cfg))
+    engine = cfg.engine if cfg is not None else ""
+    why = ignored_by(key, engine)
+    if why:
+        raise ConfigError(key, f"{why}: every row would be the same run; allowed: the keys "
+                          f"the {engine} engine uses (another --engine, or see --help-config)")
     if not spec:
         raise ConfigError(key, "a grid axis needs at least one value")
     if tp in (int, float) and ":" in spec:
         return key, axis_values(key, tp, _range(key, tp, spec))
     if spec.startswith("[") and tp not in (int, float, bool, str):
-        try:
-            items = json.loads(spec)
-        except json.JSONDecodeError:
-            raise ConfigError(key, f"expected a JSON list of values, got {spec!r}") from None
+        items = load_json(key, spec)
         if not isinstance(items, list):
             raise ConfigError(key, f"expected a JSON list of values, got {spec!r}")
         return key, axis_values(key, tp, items)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import IO
 
 from ..errors import ConfigError
+from ..outdir import remove_temp_files
 from ..trace import atomic_write
 
 
@@ -74,6 +75,11 @@ def check_spec(out: Path, spec: dict) -> None:
         raise ConfigError("--out", f"{out} has rows.jsonl but no spec.json; use another --out")
 
 
+STORE_OUTPUTS = ("spec.json", "sweep.csv", "sweep.json", "envelope.md", "*.png", "claims.json",
+                 "claims.md")
+"""The files a sweep or verify folder's atomic writes produce (their temp files are ours)."""
+
+
 class Lock:
     """An exclusive ``flock`` on a file (released by the OS if the process dies)."""
 
@@ -117,6 +123,7 @@ class Store:
                 text = json.dumps(self.spec, indent=2).encode()
                 atomic_write(spec_path, lambda f: f.write(text))
             repair_tail(self.rows_path)
+            remove_temp_files(self.out, STORE_OUTPUTS)  # a killed sweep's half-written files
         except BaseException:
             self._lock.__exit__()
             raise

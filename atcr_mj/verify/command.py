@@ -11,21 +11,24 @@ subparser of :mod:`atcr_mj.cli` and :func:`cli` runs it and prints the main tabl
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import budget
+from .. import progress as progress_bars
 from ..config import parse_set
 from ..errors import ConfigError
+from ..sweep.command import runs_now
 from ..sweep.grid import parse_methods
-from ..trace import RENDERS, check_out_dir
+from ..sweep.store import Store
+from ..trace import RENDERS, check_out_dir, path_arg
 from .box import apply, draw, load_box
 from .claims import METHODS, evaluate_claims
 from .report import table_md, write_report
-from .runner import base_config, execute, group_key, plan
+from .runner import base_config, chunks_of, execute, group_key, plan
 
 
 def sample_info(cfg: Any) -> dict:
@@ -50,10 +53,12 @@ def verify(scenario: str, samples: int | None = None, duration: float | None = N
            methods: list[tuple[str, str]] | None = None, fixed: dict[str, Any] | None = None,
            out: Path | str | None = None, backend: str = "batch", workers: int | None = None,
            address: str | None = None, nthread: int | None = None, chunk: int = 0,
-           engine: str | None = None, progress: bool = False) -> dict:
+           engine: str | None = None, progress: bool = False, yes: bool = True) -> dict:
     """Run (or resume) the verification of ``scenario`` into ``out``; returns the claims.json
     content. ``fixed`` are ``--set`` overrides of every run; ``quick`` takes the box's
-    ``quick`` sample count, duration and steady-state start."""
+    ``quick`` sample count, duration and steady-state start. A plan that does not fit in
+    memory is refused, and, with ``yes=False`` (the CLI without ``--yes``), one estimated
+    over the time limit (:mod:`atcr_mj.budget`)."""
     t0 = time.perf_counter()
     methods = methods or list(METHODS)
     probe = base_config(scenario, engine, {})
@@ -68,10 +73,14 @@ def verify(scenario: str, samples: int | None = None, duration: float | None = N
     if quick and "steady_from" in box.quick:
         fixed.setdefault("steady_from", box.quick["steady_from"])
     base = base_config(scenario, engine, fixed)
+    what = "--samples or --duration"
+    budget.check_plan(n * len(methods), "--samples", yes, base, what)
     pts = draw(box, base, n, seed, group_key)
     spec, rows = plan(scenario, engine, box, pts, methods, seed, fixed)
     out = Path(out) if out is not None else RENDERS / scenario / "verify"
+    budget.check_rows(rows, lambda todo: chunks_of(todo, chunk), out, "--samples", yes, what)
     check_out_dir(out)
+    n_reused = len(Store(out, spec).finished({r.id for r in rows}))  # what execute() skips
     records = execute(out, spec, rows, backend, workers, address, nthread, chunk, progress)
     infos = [sample_info(apply(base, s.overrides)) for s in pts]
     positions = {p.name: [p.position(s.values[p.name]) for s in pts] for p in box.params}
@@ -80,6 +89,7 @@ def verify(scenario: str, samples: int | None = None, duration: float | None = N
     meta = {"scenario": scenario, "setting": setting, "engine": base.engine,
             "box_file": box.path, "n_samples": n, "seed": seed, "duration": float(dur),
             "methods": names, "fixed": fixed, "n_runs": len(records),
+            "n_run_now": len(records) - n_reused, "n_reused": n_reused,
             "n_failed": sum(bool(r["failed"]) for r in records),
             "wall_time_s": time.perf_counter() - t0, "out": str(out),
             "runs_wall_time_s": sum(r.get("wall_time_s") or 0.0 for r in records),
@@ -113,7 +123,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nthread", type=int, help="batch: MuJoCo threads (default one per CPU)")
     p.add_argument("--chunk", type=int, default=0, help="at most N rows per batched call "
                    "(0 = a whole batch group)")
-    p.add_argument("--out", type=Path, help="output folder (default renders/<scenario>/verify)")
+    p.add_argument("--out", type=path_arg,
+                   help="output folder (default renders/<scenario>/verify)")
+    budget.add_yes(p)
 
 
 def cli(args: argparse.Namespace) -> int:
@@ -126,8 +138,9 @@ def cli(args: argparse.Namespace) -> int:
                  quick=args.quick, seed=args.seed, box_path=args.box, methods=methods,
                  fixed=fixed, out=args.out, backend=args.backend, workers=args.workers,
                  address=args.address, nthread=args.nthread, chunk=args.chunk,
-                 engine=args.engine, progress=sys.stderr.isatty())
+                 engine=args.engine, progress=progress_bars.enabled(), yes=args.yes)
     print(table_md(res["claims"]))
     print(f"{args.scenario}: {res['n_samples']} samples, {res['n_runs']} runs "
-          f"({res['n_failed']} failed) in {res['wall_time_s']:.1f} s -> {res['out']}")
+          f"({res['n_failed']} failed): {runs_now(res['n_run_now'], res['n_runs'])} "
+          f"in {res['wall_time_s']:.1f} s -> {res['out']}")
     return 0

@@ -14,23 +14,36 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fmt import sig
 from ..run import write_json
 from ..trace import atomic_write
 from .box import Box, Sample
 
 
 def _pct(v: float | None) -> str:
-    return "–" if v is None else f"{100 * v:.0f} %"
+    """A fraction as a percentage (2 significant figures: 0.875 → "88 %", 0.004 → "0.4 %")."""
+    return "–" if v is None else f"{sig(100 * v, 2)} %"
 
 
 def _ci(r: dict) -> str:
+    """The Wilson interval in percent, as the fraction beside it."""
     lo, hi = r["wilson95"]
-    return "–" if lo is None else f"[{lo:.3f}, {hi:.3f}]"
+    return "–" if lo is None else f"[{sig(100 * lo, 2)}, {sig(100 * hi, 2)}] %"
 
 
 def _deciding(r: dict, n: int = 3) -> str:
-    items = [f"{k} {v:+.2f}" for k, v in r["deciding"][:n] if abs(v) > 0]
+    """The ``n`` most decisive parameters, each with its held-fraction difference in
+    percentage points (upper half minus lower half)."""
+    items = [f"{k} {'+' if v > 0 else '−'}{sig(100 * abs(v), 2)} pp" for k, v in
+             r["deciding"][:n] if abs(v) > 0]
     return ", ".join(items) or "none (no half differs)"
+
+
+def _runs_now(meta: dict) -> str:
+    """How many runs this call computed and how many it took from ``rows.jsonl``."""
+    if meta.get("n_run_now") is None:
+        return "resumed rows not counted"
+    return f"{meta['n_run_now']} run by this call, {meta['n_reused']} reused from rows.jsonl"
 
 
 def table_md(results: list[dict]) -> str:
@@ -91,7 +104,9 @@ def figure(path: Path, entries: list[dict], samples: list[Sample], box: Box,
                 axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
                 axis.set_minor_locator(NullLocator())
             sens = dict(r["deciding"]).get(name)
-            set_label(name + ("" if sens is None else f"  ({sens:+.2f})"), fontsize=8)
+            set_label(name + ("" if sens is None else
+                              f"  ({'+' if sens > 0 else '−'}{sig(100 * abs(sens), 2)} pp)"),
+                      fontsize=8)
         ax.set_title(f"{r['variant']} · {r['method']}: {r['held']}/{r['n']}", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -125,15 +140,16 @@ def write_report(out: Path, meta: dict, results: list[dict], samples: list[Sampl
              f"{meta['n_samples']} samples of the box in `{meta['box_file']}` "
              f"(scrambled Sobol, seed {meta['seed']}), {meta['duration']:g} s each, methods "
              f"{', '.join(meta['methods'])}: {meta['n_runs']} runs "
-             f"({meta['n_failed']} diverged or errored); {meta['wall_time_s']:.0f} s wall for "
-             f"this call, {meta['runs_wall_time_s']:.0f} s of run wall time in all (a resumed "
-             "call runs only the missing rows).",
+             f"({meta['n_failed']} diverged or errored), {_runs_now(meta)}; "
+             f"{sig(meta['wall_time_s'])} s wall for this call, "
+             f"{sig(meta['runs_wall_time_s'])} s of run wall time in all.",
              "",
              "*held / n*: samples where the claim holds / samples where it applies (n/a: a run "
              "missing or errored, or, claim 6 kinematic, a disturbance outside the bound the "
-             "paper assumes). *95 % Wilson*: the score interval of the held fraction. "
+             "paper assumes). *95 % Wilson*: the score interval of the held fraction, in %. "
              "*Deciding parameters*: held fraction in the upper half of each range minus that "
-             "in the lower half, the three largest in absolute value.", "",
+             "in the lower half, in percentage points (pp), the three largest in absolute "
+             "value.", "",
              table_md(results), "", "## The box", "",
              "| parameter | range | scale | source |", "|---|---|---|---|"]
     for p in box.params:

@@ -25,12 +25,12 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .. import progress as progress_bars
 from .. import scenarios
 from ..config import ScenarioConfig, leaves, to_dict, validate
 from ..errors import ConfigError
@@ -193,21 +193,16 @@ def execute(out: Path, spec: dict, rows: list[Row], backend: str = "batch",
         else:
             n = nthread if nthread is not None else os.cpu_count() or 1
             it = batch_chunks(chunks_of(todo, chunk), nthread=n)
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(rows), initial=len(done), unit="run", file=sys.stderr)
-        try:
-            for chunk_rows, metrics in it if todo else ():
-                recs = [make_record(r, m) for r, m in zip(chunk_rows, metrics, strict=True)]
-                store.append(recs)
-                done.update((r["id"], r) for r in recs)
-                if bar is not None:
+        bar = progress_bars.bar(len(rows), "run", "verify", show=progress, leave=True,
+                                initial=len(done))
+        try:  # under the row bar, the closed loop of the running chunk (simulated time)
+            with bar, progress_bars.stage(simulations=progress):
+                for chunk_rows, metrics in it if todo else ():
+                    recs = [make_record(r, m) for r, m in zip(chunk_rows, metrics, strict=True)]
+                    store.append(recs)
+                    done.update((r["id"], r) for r in recs)
                     bar.update(len(recs))
         finally:
-            if bar is not None:
-                bar.close()
             if started:
                 ray_backend.shutdown()
     return sorted(done.values(), key=lambda r: r["index"])

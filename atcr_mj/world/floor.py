@@ -80,6 +80,7 @@ class FloorConfig:
         except ValueError as exc:
             raise ConfigError(prefix + "patches", str(exc)) from None
 
+
 @dataclass(frozen=True)
 class FloorLayout:
     """Names of the floor geoms added to a spec (base floor first, then patch tiles)."""
@@ -90,16 +91,23 @@ class FloorLayout:
 
 
 def check_patches(patches: list[list[float]], size: float) -> list[Rect]:
-    """Validate and normalise patches to (x0, y0, x1, y1, mu) with x0 < x1, y0 < y1."""
+    """Validate and normalise patches to (x0, y0, x1, y1, mu) with x0 < x1, y0 < y1.
+
+    A patch must lie inside the floor ``[-size, size]²``: clamping one that sticks out would
+    silently change the layout the user asked for (and, done before sorting the corners,
+    could move a patch wholly outside onto the floor's edge)."""
     out: list[Rect] = []
     for i, p in enumerate(patches):
         if len(p) != 5:
             raise ValueError(f"patch {i} must be [x0, y0, x1, y1, mu], got {p}")
         x0, y0, x1, y1, mu = (float(v) for v in p)
-        x0, x1 = sorted((max(x0, -size), min(x1, size)))
-        y0, y1 = sorted((max(y0, -size), min(y1, size)))
+        x0, x1 = sorted((x0, x1))  # corners in either order; never clamped to the floor
+        y0, y1 = sorted((y0, y1))
         if x1 - x0 <= 0 or y1 - y0 <= 0 or mu < 0:
-            raise ValueError(f"patch {i} needs positive area inside the floor and mu >= 0: {p}")
+            raise ValueError(f"patch {i} needs positive area and mu >= 0: {p}")
+        if not (-size <= x0 and x1 <= size and -size <= y0 and y1 <= size):
+            raise ValueError(f"patch {i} {p[:4]} must lie inside the floor [-{size:g}, "
+                             f"{size:g}] m x [-{size:g}, {size:g}] m (floor.size = {size:g})")
         for j, q in enumerate(out):
             if x0 < q[2] and q[0] < x1 and y0 < q[3] and q[1] < y1:
                 raise ValueError(f"patches {j} and {i} overlap")

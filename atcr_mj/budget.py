@@ -1,0 +1,247 @@
+"""Size caps: the memory and wall time of a run, compare, sweep or verify, estimated before
+anything starts.
+
+    est = estimate([[cfg]])                        # one run: one batch of one config
+    check(est, "duration", yes=args.yes)           # ConfigError: too big, or too long
+
+What runs together is a *batch*: the configs of one closed loop (a single run is a batch of
+one; a physics sweep's batch group, or a verify's kinematic group, shares one loop). Batches
+run one after the other, so
+
+* **memory** is the largest batch plus what every row keeps: a batch holds its trace,
+  ``ticks × runs × recorded floats × 8`` bytes, twice (the recording buffer and its
+  :meth:`~atcr_mj.trace.Trace.truncate` copy coexist at the end of the loop), the time-only
+  arrays of the loop, and about 2 MB of MuJoCo model and data per physics simulation; a
+  sweep or verify keeps each row's config and metrics record (:data:`ROW_BYTES`);
+* **wall time** is the sum over batches of ``ticks × cost of one tick``, where a tick costs
+  the Python of the loop once (:data:`KIN_TICK_S`, :data:`PHYS_TICK_S`; ``M`` times with
+  ``observer_rate = physics``, whose sensing and observer run at each of the ``M`` plant
+  steps), the plant steps (vectorised for the kinematic engine, per simulation for MuJoCo)
+  and the per-simulation work, plus the video's frames and a sweep's row planning.
+
+The constants are *conservative* (slower than measured, so that the estimate is an upper
+bound on an idle machine); they were measured on the 2-core development machine with
+``atcr-mj bench`` and short runs (``run.simulate``, ``simulate_many``,
+``verify.runner.simulate_kinematic``): a single physics ``tow_circle`` run (3 trolleys,
+realistic sensing, 100 Hz control, 5 steps of 2 ms) took 0.93-1.1 ms per tick (about 9-10x
+real time; the bench's Python per tick is 0.99 ms for one run, 1.26 ms for a batch of 32,
+MuJoCo 32 µs per step); 0 / 10 trolleys 0.75 / 1.29 ms, ``observer_rate = physics`` 4.6 ms;
+a kinematic ``paper_circle`` run (1 kHz control, 4 RK4 steps of 0.25 ms) 0.38-0.65 ms per
+tick (about 1.5-2.6x real time), 0.027 ms more per RK4 step, a batch of 64 0.83 ms. The
+model gives 1.55 ms per tick (physics, about 6.5x real time) and 0.74 ms (kinematic, 1.35x);
+it ignores threads and Ray workers (both only make a command faster).
+
+Limits: a command whose peak (its largest batch plus its rows) needs more than
+:data:`MEMORY_FRACTION` of the physical memory is refused; one whose estimate exceeds
+:data:`WALL_LIMIT_S` needs ``--yes``. Today's normal commands stay well inside (estimate,
+and measured): ``compare paper_circle`` ~1.2 min; ``verify tow_circle --samples 128`` (make
+demo) ~7.9 min (~3 min); the README's 60-run friction sweep ~2.6 min (49 s); ``verify
+tow_circle`` (256 samples) ~16 min; ``verify paper_circle`` ~1 min.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import ScenarioConfig
+from .errors import ConfigError
+
+WALL_LIMIT_S = 30 * 60.0
+"""Estimated wall time beyond which ``--yes`` is needed (30 min)."""
+MEMORY_FRACTION = 0.5
+"""Largest share of the physical memory one command may need (refused beyond)."""
+
+# ------------------------------------------------------------------ wall-time model (s)
+KIN_TICK_S = 0.6e-3  # kinematic: the loop's Python per control tick (measured 0.3-0.5)
+KIN_STEP_S = 0.035e-3  # one RK4 plant step, vectorised over the batch (measured 0.027)
+KIN_SIM_S = 0.01e-3  # each further simulation of a batch, per tick (measured 0.0065)
+PHYS_TICK_S = 1.0e-3  # physics: the loop's Python per control tick (bench: 0.99 ms)
+PHYS_STEP_S = 0.06e-3  # one 2 ms MuJoCo step of the robot (bench: 32 µs with 3 trolleys)
+PHYS_TROLLEY_STEP_S = 0.01e-3  # per towed trolley and step (0 / 10 trolleys: 0.75 / 1.29 ms)
+PHYS_SIM_S = 0.1e-3  # each simulation's sensing, EKF and mapper per tick
+FRAME_S = 1 / 30  # one 640x480 video frame (measured 98 frames/s, EGL llvmpipe); x5 shadows
+ROW_PLAN_S = 10e-3  # planning one sweep/verify row: config copy + validation (measured 5 ms)
+
+# ------------------------------------------------------------------ memory model (bytes)
+FLOAT_BYTES = 8
+KIN_FLOATS = 42  # floats recorded per tick and run, kinematic (trace keys, measured)
+PHYS_FLOATS = 73  # physics without trolleys (measured 73; 118 with 3, 223 with 10)
+PHYS_TROLLEY_FLOATS = 15  # per trolley: 13 qpos + 2 trolley_xy
+TIME_FLOATS = 16  # per tick, once per batch: times, reference p/v/a, rho, bound, t
+TRACE_COPIES = 2  # the recording buffer and its truncate() copy
+PHYS_SIM_BYTES = 2.5e6  # MjModel + MjData + spec of one simulation (measured ~2 MB)
+ROW_BYTES = 16e3  # one sweep/verify row in memory: config (8 kB measured) + metrics record
+
+
+@dataclass
+class Estimate:
+    """What a command will cost: its runs, control ticks, wall seconds and peak bytes."""
+
+    runs: int = 0
+    ticks: float = 0.0
+    wall_s: float = 0.0
+    memory_bytes: float = 0.0
+
+    def describe(self) -> str:
+        """``"4 runs, 4e+04 control ticks: ~1.2 min, ~35 MiB"`` (``"1e+08 rows to plan: …"``
+        before a sweep's rows exist)."""
+        what = (f"{self.runs:.3g} rows to plan" if not self.ticks else
+                f"{self.runs} run{'s' if self.runs != 1 else ''}, {self.ticks:.3g} control ticks")
+        return f"{what}: ~{fmt_seconds(self.wall_s)}, ~{fmt_bytes(self.memory_bytes)}"
+
+
+def fmt_bytes(n: float) -> str:
+    """``1.5 GiB``, ``35 MiB``, ``3.1e+05 GiB`` (3 significant figures)."""
+    return f"{n / 2 ** 30:.3g} GiB" if n >= 2 ** 30 else f"{n / 2 ** 20:.3g} MiB"
+
+
+def fmt_seconds(s: float) -> str:
+    """``40 s``, ``12 min``, ``4.6 h``, ``3.2e+03 days``."""
+    if s < 120:
+        return f"{s:.2g} s"
+    if s < 7200:
+        return f"{s / 60:.3g} min"
+    if s < 3 * 86400:
+        return f"{s / 3600:.3g} h"
+    return f"{s / 86400:.3g} days"
+
+
+def add_yes(p: argparse.ArgumentParser) -> None:
+    """The ``--yes`` option of run, compare, sweep and verify (documents the limits)."""
+    p.add_argument("--yes", action="store_true",
+                   help=f"run even if the estimated wall time is over {WALL_LIMIT_S / 60:g} "
+                   "min (estimated before anything starts, from the runs' control ticks; a "
+                   "command that needs more than half the physical memory is always "
+                   "refused)")
+
+
+def physical_memory() -> float:
+    """Bytes of physical memory (``os.sysconf``; 8 GiB where it is unknown)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+        return 8.0 * 2 ** 30
+
+
+def memory_limit() -> float:
+    return MEMORY_FRACTION * physical_memory()
+
+
+def _steps(cfg: ScenarioConfig) -> float:
+    """Plant steps per control tick: RK4 steps (kinematic) or 2 ms MuJoCo steps."""
+    if cfg.engine == "kinematic":
+        return cfg.h / cfg.plant_dt
+    from .world.robot import physics_dt
+
+    return cfg.h / physics_dt(cfg.robot.spec)
+
+
+def frames(cfg: ScenarioConfig) -> float:
+    """Video frames of one run: the video window within ``[0, duration]`` times the fps."""
+    v = cfg.video
+    window = min(cfg.duration, v.t_end) - max(0.0, v.t_start)
+    return max(0.0, window) * v.fps + 1
+
+
+def batch_cost(cfgs: Sequence[ScenarioConfig], render: bool = False) -> tuple[float, float]:
+    """``(wall seconds, peak bytes)`` of the configs that run as one closed loop (they share
+    ``cfgs[0]``'s engine and time steps, as a batch does). ``render``: one video per run."""
+    c, n = cfgs[0], len(cfgs)
+    ticks = max(c.duration for c in cfgs) / c.h + 1
+    steps = _steps(c)
+    updates = steps if c.observer_rate == "physics" else 1.0  # sensing + observer per tick
+    if c.engine == "kinematic":
+        tick_s = KIN_TICK_S * updates + KIN_STEP_S * steps + KIN_SIM_S * (n - 1)
+        floats, sim_bytes = KIN_FLOATS, 0.0
+    else:
+        step_s = PHYS_STEP_S + PHYS_TROLLEY_STEP_S * max(x.trolleys for x in cfgs)
+        tick_s = PHYS_TICK_S * updates + n * (steps * step_s + PHYS_SIM_S)
+        floats = PHYS_FLOATS + PHYS_TROLLEY_FLOATS * max(x.trolleys for x in cfgs)
+        sim_bytes = PHYS_SIM_BYTES * n
+    wall = ticks * tick_s
+    if render:
+        for x in cfgs:
+            v = x.video
+            pixels = v.frame_shape[0] * v.frame_shape[1] / (640 * 480)
+            wall += frames(x) * FRAME_S * pixels * (5 if v.shadows else 1)
+    memory = (ticks * (n * floats * TRACE_COPIES + TIME_FLOATS) * FLOAT_BYTES + sim_bytes)
+    return wall, memory
+
+
+def estimate(batches: Iterable[Sequence[ScenarioConfig]], rows: int = 0,
+             render: bool = False) -> Estimate:
+    """The cost of ``batches`` run one after the other, plus ``rows`` planned rows kept in
+    memory (a sweep's or verify's; 0 for run and compare)."""
+    est = Estimate(wall_s=rows * ROW_PLAN_S)
+    peak = 0.0
+    for b in batches:
+        if not b:
+            continue
+        wall, memory = batch_cost(b, render)
+        est.runs += len(b)
+        est.ticks += len(b) * (max(c.duration for c in b) / b[0].h + 1)
+        est.wall_s += wall
+        peak = max(peak, memory)
+    est.memory_bytes = peak + rows * ROW_BYTES
+    return est
+
+
+def plan_estimate(rows: float, per_row: ScenarioConfig | None = None) -> Estimate:
+    """A lower bound for ``rows`` rows before they are planned (expanding a sweep costs
+    :data:`ROW_PLAN_S` and :data:`ROW_BYTES` per row): their planning, and, given a
+    representative validated config ``per_row``, its runs batched perfectly (each costing
+    only its per-simulation work)."""
+    rows = max(0.0, float(rows))
+    est = Estimate(runs=int(min(rows, 2 ** 62)), wall_s=rows * ROW_PLAN_S,
+                   memory_bytes=rows * ROW_BYTES)
+    if per_row is not None:
+        est.ticks = rows * (per_row.duration / per_row.h + 1)
+        if per_row.engine == "kinematic":
+            est.wall_s += est.ticks * KIN_SIM_S
+        else:
+            step_s = PHYS_STEP_S + PHYS_TROLLEY_STEP_S * per_row.trolleys
+            est.wall_s += est.ticks * (_steps(per_row) * step_s + PHYS_SIM_S)
+    return est
+
+
+def check(est: Estimate, field: str, yes: bool = False, what: str = "the duration") -> None:
+    """Refuse (:class:`ConfigError` naming ``field``) an estimate that does not fit in
+    memory, or, unless ``yes``, one longer than :data:`WALL_LIMIT_S`; ``what`` names what
+    to shrink."""
+    limit = memory_limit()
+    if not est.memory_bytes <= limit:
+        raise ConfigError(field, f"needs ~{fmt_bytes(est.memory_bytes)} of memory "
+                          f"({est.describe()}), more than the limit of {fmt_bytes(limit)} "
+                          f"(half the physical memory); allowed: shorten {what}")
+    if not yes and not est.wall_s <= WALL_LIMIT_S:
+        raise ConfigError(field, f"estimated wall time ~{fmt_seconds(est.wall_s)} "
+                          f"({est.describe()}) is over the {WALL_LIMIT_S / 60:g} min limit; "
+                          f"allowed: --yes to run it anyway, or shorten {what}")
+
+
+def check_plan(rows: float, field: str, yes: bool = True, per_row: ScenarioConfig | None = None,
+               what: str = "the grid") -> None:
+    """Before a sweep or verify plans its ``rows``: refuse what cannot even be planned in
+    memory, and (unless ``yes``) what the lower bound of :func:`plan_estimate` already puts
+    over the time limit, so that a huge grid is refused in a second, not after its
+    expansion."""
+    check(plan_estimate(rows, per_row), field, yes, what)
+
+
+def check_rows(rows: Sequence, batches_of: Callable[[list], list[list]], out: Path,
+               field: str, yes: bool = False, what: str = "the grid") -> Estimate:
+    """The exact check of planned rows (``.id``, ``.cfg``; a sweep's or verify's): the rows
+    not yet finished in ``out/rows.jsonl`` (a resumed call runs only those), batched by
+    ``batches_of`` as the backend will run them; returns the estimate."""
+    from .sweep.store import read_rows
+
+    done = {k for k, v in read_rows(Path(out) / "rows.jsonl").items()
+            if v.get("status") != "error"}
+    todo = [r for r in rows if r.id not in done]
+    est = estimate(([r.cfg for r in b] for b in batches_of(todo)), rows=len(rows))
+    check(est, field, yes, what)
+    return est

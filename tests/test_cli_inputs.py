@@ -1,0 +1,209 @@
+"""Adversarial CLI inputs (issue 12): each is refused up front with exit 2 and one line naming
+the field and what is allowed, writing nothing, or accepted and handled.
+
+One table drives :func:`test_input`; every case is cheap because validation (and the size
+budget of :mod:`atcr_mj.budget`) happens before any simulation.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+
+import pytest
+
+from atcr_mj import budget, scenarios
+from atcr_mj.cli import main
+
+TOW = ["run", "tow_circle", "--no-render"]
+PAPER = ["run", "paper_circle", "--no-render"]
+SHORT = ["--set", "duration=0.5"]
+NESTED = "[" * 30000 + "]" * 30000
+OUT, FILE = "<out>", "<file>"  # replaced by tmp_path/out and by an existing file
+
+# (argv, expected exit code, fragment of the one-line message: stderr for 2, stdout for 0)
+CASES = [
+    # the video window must overlap [0, duration]
+    ([*TOW, *SHORT, "--set", "video.t_start=100"], 2,
+     "video.t_start: the video window [100, inf] s must overlap the run [0, 0.5] s"),
+    ([*TOW, *SHORT, "--set", "video.t_start=0.4", "--set", "video.t_end=0.1"], 2,
+     "video.t_start: must be <= video.t_end"),
+    ([*TOW, *SHORT, "--set", "video.t_end=-1"], 2, "video.t_end: the video window"),
+    # size caps: memory (always refused), wall time (needs --yes)
+    ([*TOW, "--set", "duration=1e9"], 2, "duration: needs ~1.88e+05 GiB of memory"),
+    ([*TOW, "--set", "duration=1e5"], 2, "duration: needs ~18.8 GiB of memory"),
+    ([*TOW, "--set", "duration=2e4"], 2,
+     "duration: estimated wall time ~51.7 min (1 run, 2e+06 control ticks"),
+    (["compare", "paper_circle", "--no-render", "--set", "duration=1e4"], 2,
+     "allowed: --yes to run it anyway"),
+    (["sweep", "tow_circle", "--grid", "floor.mu=0.2:0.8:100000000"], 2,
+     "floor.mu: needs ~1.49e+03 GiB of memory (1e+08 rows to plan"),
+    (["sweep", "tow_circle", "--grid", "floor.mu=0.1:1:1000", "--grid",
+      "trolley.mass=20:40:1000", "--grid", "robot.mass=40:60:1000"], 2,
+     "--grid: needs ~1.49e+04 GiB of memory (1e+09 rows to plan"),
+    (["sweep", "tow_circle", "--grid", "floor.mu=0.1:1:30", "--set", "duration=1200"], 2,
+     "--grid: estimated wall time ~35"),
+    (["verify", "tow_circle", "--samples", "100000000"], 2, "--samples: needs ~"),
+    (["verify", "tow_circle", "--samples", "2000"], 2,
+     "--samples: estimated wall time ~111 min (8000 runs"),
+    # output paths
+    ([*TOW, *SHORT, "--out", "/proc/x"], 2, "--out: /proc/x cannot be created or written"),
+    ([*TOW, *SHORT, "--out", ""], 2, "argument --out: must not be empty"),
+    (["calibrate", "--out", FILE], 2, "exists and is not a folder"),
+    ([*TOW, *SHORT, "--set", "name=../../../x"], 2, "name: must be 1-64 letters, digits"),
+    ([*TOW, *SHORT, "--set", "description=two\nlines"], 2, "description: must be one line"),
+    # parsing: nesting, strings and booleans as numbers, digit separators
+    ([*PAPER, "--set", f"funnel.eps={NESTED}"], 2, "funnel.eps: JSON nested too deeply"),
+    (["sweep", "tow_circle", "--grid", f"funnel.eps={NESTED}"], 2,
+     "funnel.eps: JSON nested too deeply"),
+    ([*TOW, *SHORT, "--set", 'funnel.eps=["1","1","1"]'], 2,
+     "funnel.eps: expected a list of numbers (JSON numbers, not strings, booleans"),
+    ([*TOW, *SHORT, "--set", "funnel.eps=[true,true,true]"], 2,
+     "funnel.eps: expected a list of numbers"),
+    ([*TOW, "--set", "duration=1_0"], 2, "duration: expected a number"),
+    ([*TOW, *SHORT, "--set", "trolleys=1_0"], 2, "trolleys: expected an integer"),
+    ([*TOW, "--seed", "1_0"], 2, "argument --seed: must be an integer >= 0"),
+    # the floor: patches inside it, never clamped
+    ([*TOW, *SHORT, "--set", "floor.patches=[[40,40,45,45,0.2]]"], 2,
+     "floor.patches: patch 0 [40.0, 40.0, 45.0, 45.0] must lie inside the floor [-30, 30] m"),
+    # bench options, checked by argparse or before the bench runs
+    (["bench", "--nsim", "0"], 2, "argument --nsim: must be an integer in [1, 4096], got 0"),
+    (["bench", "--seconds", "0"], 2, "argument --seconds: must be a number in (0, 3600]"),
+    (["bench", "--repeats", "0"], 2, "argument --repeats: must be an integer in [1, 100]"),
+    (["bench", "--nthread", "-3"], 2, "argument --nthread: must be an integer in [0, 1024]"),
+    (["bench", "--json", OUT], 2, "is a folder; allowed: a file path"),
+    # sweep axes: reserved keys, keys the engine ignores
+    (["sweep", "tow_circle", "--grid", "name=a,b"], 2, "name: is the scenario's name"),
+    (["sweep", "tow_circle", "--grid", "engine=kinematic"], 2,
+     "engine: is one per sweep (it picks the gains and what can be batched); use --engine"),
+    (["sweep", "paper_circle", "--grid", "floor.mu=0.2:0.8:2"], 2,
+     "floor.mu: the kinematic engine has no friction"),
+    (["sweep", "tow_circle", "--grid", "disturbance.paper=true,false"], 2,
+     "disturbance.paper: the physics engines have no injected disturbance"),
+    (["run", "tow_circle", "--method", ""], 2, "unrecognized arguments: --method"),
+    # video ranges
+    ([*TOW, *SHORT, "--set", "video.multisample=-4"], 2,
+     "video.multisample: must be an integer in [0, 16]"),
+    ([*TOW, *SHORT, "--set", "video.trail_segments=-1"], 2,
+     "video.trail_segments: must be an integer in [1, 10000]"),
+    ([*TOW, *SHORT, "--set", "video.line_width=-1"], 2,
+     "video.line_width: must be > 0 px and < 50 px"),
+    ([*TOW, *SHORT, "--set", "video.max_geom=0"], 2,
+     "video.max_geom: must be an integer in [1000, 100000]"),
+    ([*TOW, *SHORT, "--set", "video.width=100000"], 2, "video.width: must be <= 16384"),
+    ([*TOW, *SHORT, "--set", "video.crf=-5"], 2, "video.crf: must be in [0, 51]"),
+    ([*TOW, *SHORT, "--set", "video.fps=1e6"], 2, "video.fps: must be in [0.001, 240]"),
+    # sensing bounds (the issue's sensors.latency is sensing.fix_latency)
+    ([*TOW, *SHORT, "--set", "sensing.fix_latency=1000000"], 2,
+     "sensing.fix_latency: must be >= 0 s and < 1 s"),
+    ([*TOW, "--set", "duration=0.05", "--set", "sensing.fix_latency=0.5"], 2,
+     "sensing.fix_latency: must be < duration = 0.05 s"),
+    ([*TOW, *SHORT, "--set", "sensing.fix_rate_hz=1000"], 2,
+     "sensing.fix_rate_hz: must be <= the sensing rate 1/0.01 s = 100 Hz"),
+    # accepted and handled
+    ([*PAPER, "--set", "duration=0.01", "--set", "floor.patches=[[5,5,1,1,0.2]]"], 0,
+     "paper_circle [kinematic ppc+asmdob] status="),
+    ([*TOW, "--set", "video.multisample=4", "--set", "sensing.fix_latency=0.9",
+      "--help-config"], 0, "video.multisample"),
+]
+
+
+@pytest.fixture
+def sixteen_gib(monkeypatch):
+    """The memory limit of a 16 GiB machine (8 GiB), so the table does not depend on the
+    machine it runs on."""
+    monkeypatch.setattr(budget, "physical_memory", lambda: 16.0 * 2 ** 30)
+
+
+@pytest.mark.parametrize("argv,code,fragment", CASES,
+                         ids=[f"{i}-{' '.join(c[0])[:50]}" for i, c in enumerate(CASES)])
+def test_input(tmp_path, capsys, monkeypatch, sixteen_gib, argv, code, fragment):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    out = tmp_path / "out"
+    blocker = tmp_path / "file"
+    blocker.write_text("a file")
+    args = [str(out) if a == OUT else str(blocker) if a == FILE else a for a in argv]
+    if argv[0] in ("run", "compare", "sweep", "verify") and "--out" not in argv:
+        args += ["--out", str(out)]
+    if OUT in argv:  # bench --json <an existing folder>
+        out.mkdir()
+    rc = main(args)
+    captured = capsys.readouterr()
+    if code == 0:
+        assert rc == 0, captured.err
+        assert fragment in captured.out
+        return
+    err = captured.err.splitlines()
+    assert rc == code, captured.err
+    assert len(err) == 1, captured.err
+    assert err[0].startswith("atcr-mj: error: ") and fragment in err[0], err[0]
+    assert len(err[0]) < 400  # an echo of a huge value is cut
+    assert os.listdir(cwd) == []  # nothing in the current folder (no renders/, no files)
+    assert OUT in argv or not out.exists()  # the output folder was not created
+    assert blocker.read_text() == "a file"
+
+
+def test_yes_lifts_the_time_limit_never_the_memory_limit(sixteen_gib):
+    long_run = scenarios.get("tow_circle")
+    long_run.duration = 2e4
+    est = budget.estimate([[long_run]])
+    assert est.wall_s > budget.WALL_LIMIT_S and est.memory_bytes < budget.memory_limit()
+    budget.check(est, "duration", yes=True)
+    with pytest.raises(ValueError, match="--yes"):
+        budget.check(est, "duration", yes=False)
+    huge = copy.deepcopy(long_run)
+    huge.duration = 1e6
+    with pytest.raises(ValueError, match="GiB of memory"):
+        budget.check(budget.estimate([[huge]]), "duration", yes=True)
+
+
+def test_budget_counts_at_least_the_floats_a_run_records():
+    """The memory model's floats per tick cover what a trace really holds."""
+    from atcr_mj.run import simulate
+
+    for name, trolleys in (("paper_circle", 0), ("tow_circle", 0), ("tow_circle", 6)):
+        cfg = scenarios.get(name)
+        cfg.duration, cfg.trolleys = 0.1, trolleys
+        cfg.sensing.fix_latency = 0.05
+        trace = simulate(cfg)
+        floats = sum(v[0].size for v in trace.data.values())
+        modelled = (budget.KIN_FLOATS if cfg.engine == "kinematic" else
+                    budget.PHYS_FLOATS + budget.PHYS_TROLLEY_FLOATS * trolleys)
+        assert floats <= modelled <= floats + 8, (name, trolleys, floats)
+
+
+def test_todays_normal_commands_need_no_yes():
+    """make demo (compare paper_circle, verify tow_circle --samples 128) and the README's
+    friction sweep stay well inside the limits."""
+    from atcr_mj.compare import method_configs
+    from atcr_mj.sweep.grid import parse_grid
+    from atcr_mj.sweep.plan import expand, make_chunks
+    from atcr_mj.verify.box import draw, load_box
+    from atcr_mj.verify.claims import METHODS
+    from atcr_mj.verify.runner import base_config, chunks_of, group_key, plan
+
+    compare = budget.estimate([[c] for _, c in method_configs(scenarios.get("paper_circle"))],
+                              render=True)
+    grid = dict(parse_grid(t) for t in ("floor.mu=0.1:1.0:10", "trolleys=0,3,6"))
+    _, rows = expand("tow_circle", grid, [("ppc", "asmdob"), ("pid", "none")])
+    sweep = budget.estimate(([r.cfg for r in b] for b in make_chunks(rows, 0)), len(rows))
+    box = load_box(None, "physics", base_config("tow_circle", None, {}))
+    fixed = {"duration": box.duration}
+    base = base_config("tow_circle", None, fixed)
+    _, vrows = plan("tow_circle", None, box, draw(box, base, 128, 0, group_key),
+                    list(METHODS), 0, fixed)
+    verify = budget.estimate(([r.cfg for r in b] for b in chunks_of(vrows, 0)), len(vrows))
+    for est, runs in ((compare, 4), (sweep, 60), (verify, 512)):
+        assert est.runs == runs
+        assert est.wall_s < budget.WALL_LIMIT_S / 2 and est.memory_bytes < 2 ** 30
+        budget.check(est, "duration")
+
+
+def test_help_config_lines_fit_100_columns(capsys):
+    assert main(["run", "airport_route", "--help-config"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert max(len(ln) for ln in lines) <= 100
+    way = next(ln for ln in lines if ln.startswith("reference.waypoints"))
+    assert "... (" in way and "items)" in way  # the 133-point default is cut, with its count
