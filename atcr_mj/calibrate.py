@@ -47,17 +47,20 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from . import outdir
 from .control.mapper import WheelMapper
 from .errors import ConfigError
 from .trace import atomic_write, check_out_dir
 from .world.assets import installed_calibration_file
 from .world.floor import FloorConfig
 from .world.robot import RobotConfig
+from .world.robot_spec import read_robot_spec
 from .world.scene import build_scene
 from .world.trolleys import TrolleyConfig
 
@@ -108,7 +111,8 @@ def drive(mu: float, v: float, w: float, chi: float = 1.0, seconds: float = 4.0,
                         (0.0, 0.0, 0.0))
     info, m = scene.info, scene.model
     d = scene.make_data()
-    mapper = WheelMapper(info.wheel_radius, info.track, chi, 1e9, 1e9, m.opt.timestep)
+    mapper = WheelMapper(info.wheel_radius, info.track, chi, info.wheel_speed_limit, 1e9,
+                         m.opt.timestep, info.wheel_sides)
     mapper.reset(1)
     wheel, *_ = mapper(np.array([[v, w]]))
     d.ctrl[np.asarray(info.wheel_actuator_ids)] = wheel[0]
@@ -133,50 +137,89 @@ def _fit(rows: list[dict], mus) -> dict:
             "fit_rms": float(np.sqrt(np.mean(resid**2))), "rows": rows}
 
 
-def _measure(mus, commands, n_trolleys: int) -> list[dict]:
+def _measure(mus, commands, n_trolleys: int, robot: RobotConfig) -> list[dict]:
     rows = []
     for mu in mus:
         for v, w in commands:
-            va, wa = drive(mu, v, w, n_trolleys=n_trolleys)
+            va, wa = drive(mu, v, w, robot=robot, n_trolleys=n_trolleys)
             rows.append({"mu": mu, "v": v, "w": w, "v_achieved": va, "w_achieved": wa,
                          "yaw_rate_ratio": wa / w, "chi": w / wa})
     return rows
 
 
+def robot_from_sets(sets: Sequence[str]) -> RobotConfig:
+    """The robot of ``atcr-mj calibrate --set robot.KEY=VALUE ...`` (``robot.*`` keys only,
+    e.g. ``robot.spec=my_robot.toml``); raises a one-line ``ConfigError`` otherwise."""
+    from .config import ScenarioConfig, apply_override, parse_set
+
+    cfg = ScenarioConfig()
+    for key, text in parse_set(list(sets)):
+        if not key.startswith("robot."):
+            raise ConfigError("--set", f"calibrate takes robot.* keys only (robot.spec, "
+                              f"robot.mass, ...), got {key!r}")
+        apply_override(cfg, key, text)
+    cfg.robot.check()
+    return cfg.robot
+
+
 def calibrate(out_dir: Path = Path("renders/calibration"), install: bool = False,
               mus=MUS, commands=COMMANDS, trolley_counts=TROLLEY_COUNTS,
               trolley_mus=TROLLEY_MUS, trolley_commands=TROLLEY_COMMANDS,
-              verbose: bool = True) -> dict:
+              verbose: bool = True, robot: RobotConfig | None = None) -> dict:
     """Measure ``χ(μ)``; write ``calibration.json`` and ``calibration.png`` to ``out_dir``.
 
-    ``install`` also replaces the shipped calibration (the mapper's default). ``out_dir``
-    (and with ``install`` the shipped file) is checked before the measurement: raises
+    ``robot`` is the robot (``robot.spec`` and the drive keys; default the ATCR); a robot
+    without a hitch is calibrated alone. ``install`` also replaces the calibration the mapper
+    reads (the shipped one, or the robot spec's ``calibration`` file). ``out_dir`` (and with
+    ``install`` that file) is checked before the measurement: raises
     ``ConfigError("--out" / "--install", ...)`` when it cannot be written.
     """
     out_dir = Path(out_dir)
     check_out_dir(out_dir)
+    robot = robot or RobotConfig()
     if install:
         try:
-            installed = installed_calibration_file()
+            spec = read_robot_spec(robot.spec)
+            installed = installed_calibration_file() if spec.builtin else spec.install_target()
         except OSError as exc:
             raise ConfigError("--install", f"cannot replace the shipped calibration: {exc}"
                               ) from exc
+    with outdir.claim(out_dir, outdir.CALIBRATE_OUTPUTS), outdir.mujoco_log(out_dir):
+        cal = _calibrate(mus, commands, trolley_counts, trolley_mus, trolley_commands, robot)
+        text = json.dumps(cal, indent=2)
+        atomic_write(out_dir / "calibration.json", lambda f: f.write(text.encode()))
+        if install:
+            atomic_write(installed, lambda f: f.write(text.encode()))
+            cal["installed"] = str(installed)
+        _plot(cal, out_dir)
+    if verbose:
+        print(summary(cal))
+    return cal
+
+
+def _calibrate(mus: Sequence[float], commands: Sequence[tuple[float, float]],
+               trolley_counts: Sequence[int], trolley_mus: Sequence[float],
+               trolley_commands: Sequence[tuple[float, float]], robot: RobotConfig) -> dict:
+    """The measurement and fits of :func:`calibrate` (no files)."""
     t0 = time.perf_counter()
-    info = build_scene().info
+    info = build_scene(robot).info
+    spec = read_robot_spec(robot.spec)
     chi_c = coulomb_track_factor(info.wheelbase, info.track)
-    alone = _fit(_measure(mus, commands, 0), mus)
+    alone = _fit(_measure(mus, commands, 0, robot), mus)
     by_trolleys = {}
-    for n in trolley_counts:
-        fit = alone if n == 0 else _fit(_measure(trolley_mus, trolley_commands, n), trolley_mus)
+    for n in (n for n in trolley_counts if n == 0 or spec.has_hitch):
+        fit = alone if n == 0 else _fit(_measure(trolley_mus, trolley_commands, n, robot),
+                                        trolley_mus)
         by_trolleys[str(n)] = {k: fit[k] for k in ("chi_poly", "mu_range", "fit_rms")} | {
             "chi_by_mu": _chi_by_mu(fit["rows"]),
             "rows": [] if n == 0 else fit["rows"]}
-    cal = {
+    return {
         "model": "chi(mu) = polyval(chi_poly, clip(mu, mu_range)); effective track = chi * b",
         "chi_poly": alone["chi_poly"],
         "mu_range": alone["mu_range"],
         "fit_rms": alone["fit_rms"],
-        "robot": "models/atcr.xml defaults, alone (no trolleys)",
+        "robot": ("models/atcr.xml defaults" if spec.builtin else f"robot.spec {robot.spec}")
+                 + ", alone (no trolleys)",
         "coulomb_chi": chi_c,
         "coulomb_chi_by_command": {f"{v},{w}": coulomb_chi(v, w, info.wheelbase, info.track)
                                    for v, w in commands},
@@ -184,14 +227,6 @@ def calibrate(out_dir: Path = Path("renders/calibration"), install: bool = False
         "rows": alone["rows"],
         "wall_time_s": time.perf_counter() - t0,
     }
-    text = json.dumps(cal, indent=2)
-    atomic_write(out_dir / "calibration.json", lambda f: f.write(text.encode()))
-    if install:
-        atomic_write(installed, lambda f: f.write(text.encode()))
-    _plot(cal, out_dir)
-    if verbose:
-        print(summary(cal))
-    return cal
 
 
 def _chi_by_mu(rows: list[dict]) -> dict[str, float]:
@@ -239,6 +274,6 @@ def _plot(cal: dict, out_dir: Path) -> Path:
         a.grid(alpha=0.3)
     fig.tight_layout()
     p = out_dir / "calibration.png"
-    fig.savefig(p)
+    atomic_write(p, lambda f: fig.savefig(f, format="png"))
     plt.close(fig)
     return p

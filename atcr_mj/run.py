@@ -8,20 +8,24 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics as metrics_mod
+from . import outdir
 from .config import ScenarioConfig, leaves, to_dict, validate
+from .control.controller import Controller
 from .control.disturbance import Disturbance
-from .engines.base import closed_loop
+from .engines.base import Loop, closed_loop
 from .engines.kinematic import KinematicPlant
 from .errors import ConfigError
 from .factory import make_controller, make_funnel, make_observer, make_reference
@@ -67,9 +71,13 @@ def make_plant(cfg: ScenarioConfig):
                         stepper="batch" if cfg.engine == "batch" else "data")
 
 
-def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
-    """The closed loop of ``cfgs`` on ``plant``: one controller, observer, reference and
-    funnel built from ``cfgs[0]`` (they share them), each run starting at its own ``q(0)``."""
+def make_loop(cfgs: list[ScenarioConfig], plant,
+              wrap_sensing: Callable[[Sensing], Sensing] | None = None
+              ) -> tuple[Loop, Controller]:
+    """The loop of ``cfgs`` on ``plant`` and its controller: one controller, observer,
+    reference and funnel built from ``cfgs[0]`` (they share them), each run starting at its
+    own ``q(0)``. ``wrap_sensing`` may adapt the sensing model once built (the dm_env
+    environment keeps the sensors' readings)."""
     c0 = cfgs[0]
     m = observer_substeps(c0)
     reference, funnel = make_reference(c0), make_funnel(c0)
@@ -77,11 +85,18 @@ def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
     q0 = np.concatenate([initial_state(c, controller, reference) for c in cfgs])
 
     def make_sensing(p) -> Sensing:  # after the plant's reset: it knows its wheel radius
-        return Sensing(c0.sensing, c0.h / m, getattr(p, "wheel_radius", 0.0),
-                       [c.seed for c in cfgs])
+        sensing = Sensing(c0.sensing, c0.h / m, getattr(p, "wheel_radius", 0.0),
+                          [c.seed for c in cfgs])
+        return sensing if wrap_sensing is None else wrap_sensing(sensing)
 
-    return closed_loop(plant, controller, observer, reference, funnel, c0.duration, c0.h, q0,
-                       make_sensing, progress=progress, obs_substeps=m)
+    loop = Loop(plant, observer, reference, funnel, c0.duration, c0.h, q0, make_sensing, m)
+    return loop, controller
+
+
+def loop_on(cfgs: list[ScenarioConfig], plant, progress: bool = False) -> Trace:
+    """The closed loop of ``cfgs`` on ``plant`` (:func:`make_loop`), run to its end."""
+    loop, controller = make_loop(cfgs, plant)
+    return closed_loop(loop, controller, progress)
 
 
 def observer_substeps(cfg: ScenarioConfig) -> int:
@@ -92,14 +107,16 @@ def observer_substeps(cfg: ScenarioConfig) -> int:
         return int(round(cfg.h / cfg.plant_dt))
     from .world.robot import physics_dt
 
-    return int(round(cfg.h / physics_dt()))
+    return int(round(cfg.h / physics_dt(cfg.robot.spec)))
 
 
 def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
     """Run the closed loop of ``cfg`` and return its trace (no files)."""
     validate(cfg)
-    plant = make_plant(cfg)
-    trace = loop_on([cfg], plant, progress)
+    physics = cfg.engine != "kinematic"  # no MUJOCO_LOG.TXT in the cwd: a warning is a fault
+    with outdir.mujoco_log(None) if physics else contextlib.nullcontext():
+        plant = make_plant(cfg)
+        trace = loop_on([cfg], plant, progress)
     trace.meta["model_sha256"] = model_hashes(plant)[0]
     return trace
 
@@ -173,9 +190,10 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
     for ids in groups.values():
         t0 = time.perf_counter()
         group = [cfgs[i] for i in ids]
-        plant = PhysicsPlant([SimParams.of(c) for c in group], stepper="batch",
-                             nthread=nthread)
-        trace = loop_on(group, plant, progress)
+        with outdir.mujoco_log(None):  # no MUJOCO_LOG.TXT in the cwd: a warning is a fault
+            plant = PhysicsPlant([SimParams.of(c) for c in group], stepper="batch",
+                                 nthread=nthread)
+            trace = loop_on(group, plant, progress)
         hashes = model_hashes(plant)
         wall = (time.perf_counter() - t0) / len(ids)
         for j, i in enumerate(ids):
@@ -228,11 +246,23 @@ def run(
     render: bool = True,
     progress: bool = False,
 ) -> RunResult:
-    """Simulate ``cfg``; if ``out_dir`` is given write metrics.json, trace.npz and figures."""
-    t0 = time.perf_counter()
-    trace = simulate(cfg, progress=progress)
-    wall = time.perf_counter() - t0
-    return finish(cfg, trace, wall, out_dir, render)
+    """Simulate ``cfg``; if ``out_dir`` is given write metrics.json, trace.npz and figures.
+
+    The run owns ``out_dir`` (:func:`atcr_mj.outdir.claim`): after a successful run it holds
+    this run's outputs only (a previous run's figures, report or video that this one did not
+    write again are removed; files that are no run's output stay), and MuJoCo's warning log
+    goes there instead of the working directory. ``cfg`` is validated first: bad input
+    raises :class:`ConfigError` before the folder is created or changed.
+    """
+    validate(cfg)
+    out = Path(out_dir) if out_dir is not None else None
+    uses_mujoco = cfg.engine != "kinematic" or render  # physics, or the video's renderer
+    log = outdir.mujoco_log(out) if out is not None and uses_mujoco else contextlib.nullcontext()
+    with outdir.claim(out, outdir.RUN_OUTPUTS), log:
+        t0 = time.perf_counter()
+        trace = simulate(cfg, progress=progress)
+        wall = time.perf_counter() - t0
+        return finish(cfg, trace, wall, out, render)
 
 
 def finish(cfg: ScenarioConfig, trace: Trace, wall: float, out_dir: str | Path | None,
@@ -246,7 +276,9 @@ def finish(cfg: ScenarioConfig, trace: Trace, wall: float, out_dir: str | Path |
 
 
 def write_outputs(res: RunResult, render: bool) -> None:
-    """trace.npz and metrics.json first (never lost), then figures, video and report.md."""
+    """trace.npz and metrics.json first (never lost), then figures, video and report.md.
+
+    Writes only: removing what a previous run left in the folder is :func:`run`'s claim."""
     out = res.out_dir
     assert out is not None
     out.mkdir(parents=True, exist_ok=True)

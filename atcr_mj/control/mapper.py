@@ -1,4 +1,4 @@
-"""Wheel-velocity mapper: the kinematic command ``(v, ω)`` → four skid-steer wheel speeds.
+"""Wheel-velocity mapper: the kinematic command ``(v, ω)`` → skid-steer wheel speeds.
 
 Skid-steer ICR model (Pentzer, Brennan & Reichard, JFR 2014) in its symmetric form: with
 track speeds ``V_l = r ω_l`` and ``V_r = r ω_r`` and the instantaneous centres of rotation
@@ -6,9 +6,10 @@ of the two sides at ``y_ICRl = −y_ICRr = χ b / 2``::
 
     v = (V_r + V_l) / 2,        ω = (V_r − V_l) / (χ b),
 
-so the inverse map is ``V_{l,r} = v ∓ ω χ b / 2``; front and rear wheels of a side share a
-speed. ``b`` is the geometric track and ``χ ≥ 1`` the *effective-track factor*: ``χ = 1`` is
-the ideal differential drive, real skid-steer robots need more (Clearpath Husky uses 1.875).
+so the inverse map is ``V_{l,r} = v ∓ ω χ b / 2``; all wheels of a side (front and rear;
+a differential drive has one) share a speed. ``b`` is the geometric track and ``χ ≥ 1`` the
+*effective-track factor*: ``χ = 1`` is the ideal differential drive, real skid-steer robots
+need more (Clearpath Husky uses 1.875).
 ``χ`` depends on the floor friction; :mod:`atcr_mj.calibrate` measures ``χ(μ)`` and ships a
 quadratic fit (``models/calibration.json``, read by ``atcr_mj.world.assets.load_calibration``:
 this module reads no files); whoever builds the mapper passes it to :func:`chi_of_mu`.
@@ -89,14 +90,27 @@ def chi_of_mu(mu: Array | float, calibration: dict | None, trolleys: int = 0) ->
         [np.interp(trolleys, counts, chis[:, j]) for j in range(mu.size)]).reshape(mu.shape)
 
 
+ATCR_SIDES: tuple[int, ...] = (0, 1, 0, 1)
+"""Side of each wheel (0 = left, 1 = right) of the ATCR, whose wheels are fl, fr, rl, rr."""
+
+
 class WheelMapper:
-    """Batched ``(v, ω)`` → wheel speeds ``[fl, fr, rl, rr]`` with curvature-keeping limits."""
+    """Batched ``(v, ω)`` → one speed per wheel with curvature-keeping limits.
+
+    ``sides`` gives each wheel's side (0 = left, 1 = right) in the wheel order of the robot
+    (its actuators' order in the model; the ATCR's fl, fr, rl, rr by default): every wheel of
+    a side gets that side's speed.
+    """
 
     def __init__(self, radius: float, track: float, chi: Array | float, speed_max: float,
-                 accel_max: float, h: float) -> None:
+                 accel_max: float, h: float, sides: tuple[int, ...] = ATCR_SIDES) -> None:
         self.r, self.b = float(radius), float(track)
         self.chi = np.asarray(chi, dtype=float)
         self.speed_max, self.accel_max, self.h = float(speed_max), float(accel_max), float(h)
+        self.wheel_side = np.asarray(sides, dtype=int)
+        if self.wheel_side.ndim != 1 or set(self.wheel_side.tolist()) != {0, 1}:
+            raise ValueError(f"sides must give every wheel a side 0 (left) or 1 (right) and "
+                             f"each side a wheel, got {sides}")
 
     def reset(self, n: int) -> None:
         self.prev = np.zeros((n, 2))  # previous [left, right] wheel-speed command
@@ -113,7 +127,8 @@ class WheelMapper:
                         axis=1)
 
     def __call__(self, u: Array) -> tuple[Array, Array, Array, Array]:
-        """Return ``wheel_cmd (N, 4)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``."""
+        """Return ``wheel_cmd (N, W)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``
+        (``W`` wheels, in the order of ``sides``)."""
         w = self.sides(u)
         dv = self.accel_max * self.h
         # feasible scale interval per side: |s w| <= W and |s w - p| <= dv (both sides at once)
@@ -134,5 +149,5 @@ class WheelMapper:
         out = np.where(kept[:, None], out, fb)
         self.prev = out
         limited = (s < 1.0 - 1e-12) | ~kept
-        wheel = np.tile(out, 2)  # [fl, fr, rl, rr] = [l, r, l, r]
+        wheel = out[:, self.wheel_side]  # the ATCR: [fl, fr, rl, rr] = [l, r, l, r]
         return wheel, self.unicycle(out), limited, kept

@@ -21,11 +21,17 @@ ground truth (see :meth:`Plant.d_true`).
 A plant reports divergences (non-finite state, solver warnings, a flipped robot) per
 simulation through :meth:`Plant.fault`. A diverged simulation is frozen and its trace ends
 at its last healthy tick; the others go on, and the loop stops when none is left.
+
+The tick itself is :class:`Loop` (``start``, ``observe``, ``apply``, ``record``,
+``advance``): :func:`closed_loop` is a thin loop over it with a controller, and the dm_env
+environment :mod:`atcr_mj.env` drives the same object with an agent's actions, so a policy
+that computes what the controller computes gets the same trace bit for bit.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -64,20 +70,35 @@ class Plant(Protocol):
     def fault(self) -> list[str | None]: ...
 
 
-def closed_loop(
-    plant: Plant,
-    controller: Controller,
-    observer: Observer,
-    reference: Reference,
-    funnel: Funnel,
-    duration: float,
-    h: float,
-    q0: Array,
-    make_sensing: Callable[[Plant], Sensing],
-    progress: bool = False,
-    obs_substeps: int = 1,
-) -> Trace:
-    """Run the loop above for ``round(duration / h)`` periods and return the trace.
+@dataclass(frozen=True)
+class Tick:
+    """What control tick ``k`` offers a controller (and the trace records): the truth, the
+    estimate ``q̂`` (non-finite rows zeroed), the reference and the observer's output."""
+
+    k: int
+    t: float
+    truth: dict[str, Array]
+    q: Array
+    ref: RefSample
+    d_hat: Array
+    d_hat_dot: Array
+
+
+class Loop:
+    """The loop of the module docstring one control tick at a time, without its controller.
+
+    :func:`closed_loop` and the dm_env environment (:mod:`atcr_mj.env`, where an agent is
+    the controller) both drive it, so they share every line of the tick::
+
+        loop.start()                   # reset plant, sensing and observer; tick 0
+        while (tick := loop.observe()) is not None:   # observer update (None: all dead)
+            u_app = loop.apply(u)      # the plant's mapping, held over the period
+            loop.record(rec, phi, e_est, u)           # optional
+            if loop.k == loop.K: break
+            loop.advance()             # one period: plant, faults, sensing (sub-steps)
+
+    The time-only quantities (``times``, ``refs``, ``rho``, ``bound``) are computed once,
+    vectorised, at construction; ``start()`` may be called again for a new run.
 
     ``make_sensing(plant)`` builds the sensing model once the plant is reset (it may need
     the plant's geometry, e.g. the wheel radius). With ``obs_substeps = M > 1`` the plant
@@ -86,63 +107,110 @@ def closed_loop(
     runs at ``h`` with the input held, and ``d_true`` of the period is the mean of its ``M``
     sub-period values. Sensing and observer must then be built for ``h/M``.
     """
-    K = int(round(duration / h))
-    n = q0.shape[0]
-    plant.reset(q0)
-    sensing = make_sensing(plant)
-    truth = plant.truth()
-    sensing.reset(truth["q"])
-    q = sensing.update(0, truth)
-    observer.reset(q)
-    controller.reset(q)
-    u_app = np.zeros((n, 2))
-    rec = Trace.allocate(K + 1, n)
-    length = np.full(n, K + 1)
-    faults: list[str | None] = [None] * n
-    bar = _progress(K + 1, progress)
-    # time-only quantities, computed once for all ticks (vectorised)
-    times = np.arange(K + 1) * h
-    refs = reference.sample(times)
-    rho = np.array([funnel.rho(t) for t in times])
-    bound = funnel.eps * rho
-    alive = np.ones(n, dtype=bool)
-    d_period: Array | None = None  # d_true of the period that just ended (none at t = 0)
-    for k in range(K + 1):
-        t = times[k]
+
+    def __init__(self, plant: Plant, observer: Observer, reference: Reference, funnel: Funnel,
+                 duration: float, h: float, q0: Array,
+                 make_sensing: Callable[[Plant], Sensing], obs_substeps: int = 1) -> None:
+        self.plant, self.observer, self.make_sensing = plant, observer, make_sensing
+        self.reference, self.funnel = reference, funnel
+        self.h, self.q0, self.m = h, q0, obs_substeps
+        self.K = int(round(duration / h))
+        self.n = q0.shape[0]
+        self.times = np.arange(self.K + 1) * h
+        self.refs = reference.sample(self.times)
+        self.rho = np.array([funnel.rho(t) for t in self.times])
+        self.bound = funnel.eps * self.rho
+
+    def start(self) -> None:
+        """Reset the plant at ``q0``, build and reset the sensing model, reset the observer."""
+        n, plant = self.n, self.plant
+        plant.reset(self.q0)
+        self.sensing = self.make_sensing(plant)
+        self.truth = plant.truth()
+        self.sensing.reset(self.truth["q"])
+        self.q = self.sensing.update(0, self.truth)  # the estimate at tick k
+        self.observer.reset(self.q)
+        self.k = 0
+        self.u_app = np.zeros((n, 2))  # the input that acted over the last period
+        self.length = np.full(n, self.K + 1)
+        self.faults: list[str | None] = [None] * n
+        self.alive = np.ones(n, dtype=bool)
+        self.d_period: Array | None = None  # d_true of the period that just ended
+        self.recorded = 0  # ticks recorded so far
+
+    def observe(self) -> Tick | None:
+        """Tick ``k``: the non-finite check, then the observer's update with ``u_{k−1}``;
+        ``None`` once no simulation is left."""
+        k, q, truth = self.k, self.q, self.truth
         bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(truth["q"]), axis=1))
-        for i in np.nonzero(bad & alive)[0]:
-            faults[i], length[i], alive[i] = "non-finite state", k, False
-        if not alive.any():
-            break
+        for i in np.nonzero(bad & self.alive)[0]:
+            self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False
+        if not self.alive.any():
+            return None
         q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
-        d_hat, d_hat_dot = observer.update(q, u_app)
-        ref = RefSample(refs.p[k : k + 1], refs.v[k : k + 1], refs.a[k : k + 1])
-        out = controller(t, q, ref, d_hat, d_hat_dot)
-        u_app = plant.apply(out.u, t)
+        d_hat, d_hat_dot = self.observer.update(q, self.u_app)
+        r = self.refs
+        ref = RefSample(r.p[k : k + 1], r.v[k : k + 1], r.a[k : k + 1])
+        self.tick = Tick(k, self.times[k], truth, q, ref, d_hat, d_hat_dot)
+        return self.tick
+
+    def apply(self, u: Array) -> Array:
+        """Give the plant the command of this tick; returns the applied input."""
+        self.u_app = self.plant.apply(u, self.tick.t)
+        return self.u_app
+
+    def record(self, rec: Trace, phi: Array, e_est: Array, u: Array) -> None:
+        """Record this tick (after :meth:`apply`) with the controller's heading ``φ``, its
+        own error ``e_est`` and its command ``u``."""
+        tk, n, k = self.tick, self.n, self.k
+        q, ref, plant = tk.truth["q"], tk.ref, self.plant
         rec.put(
-            k, t=t, q=truth["q"], q_est=q, p_ref=np.broadcast_to(ref.p, (n, 2)),
-            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=out.phi, e=true_error(truth["q"], ref,
-                                                                           out.phi),
-            e_est=out.e, q_est_cov=sensing.covariance, u=out.u,
-            u_applied=u_app, d_true=plant.d_true(t) if d_period is None else d_period,
-            d_hat=d_hat,
-            rho=rho[k], bound=bound[k], extras=plant.extras(),
+            k, t=tk.t, q=q, q_est=tk.q, p_ref=np.broadcast_to(ref.p, (n, 2)),
+            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=phi, e=true_error(q, ref, phi),
+            e_est=e_est, q_est_cov=self.sensing.covariance, u=u, u_applied=self.u_app,
+            d_true=plant.d_true(tk.t) if self.d_period is None else self.d_period,
+            d_hat=tk.d_hat, rho=self.rho[k], bound=self.bound[k], extras=plant.extras(),
         )
-        if bar is not None:
-            bar.update(1)
-        if k == K:
+        self.recorded = k + 1
+
+    def advance(self) -> None:
+        """One control period with the applied input held; then tick ``k + 1``."""
+        self.truth, self.q, self.d_period = _substeps(
+            self.plant, self.sensing, self.observer, self.u_app, self.h, self.m, self.k,
+            self.alive, self.faults, self.length)
+        self.k += 1
+
+    def trace(self, rec: Trace) -> Trace:
+        """The recorded ticks of ``rec`` with each run's length and fault."""
+        trace = rec.truncate(self.recorded)
+        trace.lengths = np.minimum(self.length, self.recorded)
+        trace.faults = list(self.faults)
+        trace.fault_times = [float(self.length[i] * self.h) if self.faults[i] else None
+                             for i in range(self.n)]
+        return trace
+
+
+def closed_loop(loop: Loop, controller: Controller, progress: bool = False) -> Trace:
+    """Run ``loop`` (see :class:`Loop`) under ``controller`` for its ``K = round(duration /
+    h)`` periods and return the trace (``progress``: a bar on a terminal)."""
+    h = loop.h
+    K, n = loop.K, loop.n
+    loop.start()
+    controller.reset(loop.q)
+    rec = Trace.allocate(K + 1, n)
+    bar = _progress(K + 1, h, n, progress)
+    while (tick := loop.observe()) is not None:
+        out = controller(tick.t, tick.q, tick.ref, tick.d_hat, tick.d_hat_dot)
+        loop.apply(out.u)
+        loop.record(rec, out.phi, out.e, out.u)
+        bar.update(1)
+        if loop.k == K:
             break
-        truth, q, d_period = _substeps(plant, sensing, observer, u_app, h, obs_substeps, k,
-                                       alive, faults, length)
-        if not alive.any():
+        loop.advance()
+        if not loop.alive.any():
             break
-    if bar is not None:
-        bar.close()
-    trace = rec.truncate(int(length.max()))
-    trace.lengths = length
-    trace.faults = faults
-    trace.fault_times = [float(length[i] * h) if faults[i] else None for i in range(n)]
-    return trace
+    bar.close()
+    return loop.trace(rec)
 
 
 def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, h: float,
@@ -180,12 +248,9 @@ def true_error(q: Array, ref: RefSample, phi: Array) -> Array:
     return e
 
 
-def _progress(total: int, enabled: bool):
-    """A tqdm bar on a terminal only (none when stderr is not a TTY)."""
-    import sys
+def _progress(ticks: int, h: float, runs: int, enabled: bool):
+    """The loop's bar, one update per tick: simulated time and real-time factor on a
+    terminal (see :func:`atcr_mj.progress.sim_bar`), a no-op otherwise."""
+    from .. import progress
 
-    if not enabled or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="tick", leave=False)
+    return progress.sim_bar(ticks, h, show=enabled, runs=runs)

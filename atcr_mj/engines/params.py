@@ -45,9 +45,16 @@ class SimParams:
 
 
 def check_batchable(params: list[SimParams]) -> None:
-    """Simulations of one batch share the model structure, the control period and limits."""
+    """Simulations of one batch share the robot, the model structure, the control period and
+    limits."""
+    from ..world.robot_spec import read_robot_spec
+
     first = params[0]
+    robot = read_robot_spec(first.robot.spec).identity
     for c in params[1:]:
+        if read_robot_spec(c.robot.spec).identity != robot:
+            raise ValueError("simulations of one batch must share one robot spec "
+                             f"(robot.spec {first.robot.spec!r} and {c.robot.spec!r})")
         if c.trolleys != first.trolleys or len(c.floor.patches) != len(first.floor.patches):
             raise ValueError("simulations of one batch must share trolleys and floor patches")
         if c.h != first.h or c.robot.wheel_speed_limit != first.robot.wheel_speed_limit:
@@ -60,17 +67,19 @@ def check_batchable(params: list[SimParams]) -> None:
 def build_mapper(params: list[SimParams], info: Any, calibration: dict | None = None
                  ) -> WheelMapper:
     """The wheel mapper of ``N`` simulations of one scene structure (``info``: SceneInfo),
-    reset; ``calibration`` defaults to the shipped one."""
+    reset; ``calibration`` defaults to the robot spec's (the shipped one for the ATCR; none,
+    i.e. ``χ = 1``, for a spec without one). The wheel speed limit is ``mapper.wheel_speed_max``
+    or else the robot's (``info.wheel_speed_limit``)."""
+    p0 = params[0]
     if calibration is None:
-        from ..world.assets import load_calibration
+        from ..world.robot_spec import read_robot_spec
 
-        calibration = load_calibration()
+        calibration = read_robot_spec(p0.robot.spec).load_calibration()
     chi = np.array([p.mapper.track_factor if p.mapper.track_factor > 0
                     else float(chi_of_mu(p.mapper.mu, calibration, p.trolleys))
                     for p in params])
-    p0 = params[0]
     mapper = WheelMapper(info.wheel_radius, info.track, chi,
-                         p0.mapper.wheel_speed_max or p0.robot.wheel_speed_limit,
-                         p0.mapper.wheel_accel_max, p0.h)
+                         p0.mapper.wheel_speed_max or info.wheel_speed_limit,
+                         p0.mapper.wheel_accel_max, p0.h, info.wheel_sides)
     mapper.reset(len(params))
     return mapper

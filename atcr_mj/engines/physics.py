@@ -10,10 +10,10 @@ Per control tick of period ``h`` (a whole multiple of the model's 2 ms step):
 
 * **truth** — the true pose ``q = [x, y, θ]`` from the base's free joint (``qpos``: the state
   at the tick itself; θ unwrapped so it is continuous), its body yaw rate (``qvel``) and the
-  four wheel angles. The sensing model (:mod:`atcr_mj.sensing`) turns these into the
-  estimate the controller sees;
-* **apply** — the :class:`~atcr_mj.control.mapper.WheelMapper` turns ``(v, ω)`` into four
-  wheel-speed commands for the wheel drives (curvature-keeping limits); the limited
+  wheel angles (the robot spec's wheels, the ATCR's four). The sensing model
+  (:mod:`atcr_mj.sensing`) turns these into the estimate the controller sees;
+* **apply** — the :class:`~atcr_mj.control.mapper.WheelMapper` turns ``(v, ω)`` into one
+  wheel-speed command per wheel drive (curvature-keeping limits); the limited
   ``(v, ω)`` is returned as the applied input, which the observer uses (anti-windup);
 * **advance** — the floor friction schedule is applied, then ``h / dt`` physics steps run
   with the wheel commands held (zero-order hold).
@@ -112,6 +112,8 @@ class PhysicsPlant:
         for c, pose in zip(self.params, q0, strict=True):
             try:
                 scenes.append(build_scene(c.robot, c.trolley, c.floor, c.trolleys, tuple(pose)))
+            except ConfigError:  # already names its key (robot.spec, trolleys, ...)
+                raise
             except ValueError as exc:
                 field = "trolleys" if "trolley" in str(exc) else "floor"
                 raise ConfigError(field, str(exc)) from None
@@ -131,10 +133,14 @@ class PhysicsPlant:
         self.chi = self.mapper.chi
         self.act = np.asarray(info.wheel_actuator_ids)
         self.wdof = np.asarray(info.wheel_dof_adrs)
-        self.y_w = np.array([1, -1, 1, -1]) * info.half_track  # fl, fr, rl, rr
-        self.torque_limit = np.array([c.robot.wheel_torque_limit for c in self.params])
-        # the wheel drives' PI integrators (activations), clamped once per tick (anti-windup)
+        self.y_w = np.where(info.wheel_left, 1.0, -1.0) * info.half_track  # lateral wheel pos.
+        # per wheel: the actuator's force limit (the harness drive: robot.wheel_torque_limit)
+        self.torque_limit = np.array([np.where(s.model.actuator_forcelimited[self.act] > 0,
+                                               s.model.actuator_forcerange[self.act, 1], np.inf)
+                                      for s in scenes])
+        # the harness drive's PI integrators (activations), clamped once per tick (anti-windup)
         m0 = scenes[0].model
+        self.clamp = info.drive == "harness"
         self.act_cols = np.asarray(m0.actuator_actadr[self.act])
         self.kp = np.array([[c.robot.speed_kp] for c in self.params])
         self.ki = np.array([[c.robot.speed_ki] for c in self.params])
@@ -150,7 +156,7 @@ class PhysicsPlant:
         self._wq = np.asarray(info.wheel_qpos_adrs)
         self.u_app = np.zeros((self.n, 2))
         self._d_true = np.zeros((self.n, 3))
-        self.wheel_cmd = np.zeros((self.n, 4))
+        self.wheel_cmd = np.zeros((self.n, len(self.act)))
         self.limited = np.zeros(self.n, dtype=bool)
         self._warn0 = None
         self._read()
@@ -174,7 +180,8 @@ class PhysicsPlant:
 
     def truth(self) -> dict[str, Array]:
         return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate,
-                "wheel_angle": self.state["qpos"][:, self._wq]}
+                "wheel_angle": self.state["qpos"][:, self._wq],
+                "wheel_left": self.info.wheel_left}
 
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
@@ -204,10 +211,12 @@ class PhysicsPlant:
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()
-        act = clamp_speed_integrators(self.stepper.act(self.act_cols)[ids],
-                                      self.state["qpos"][ids][:, self._wq], self.wheel_cmd[ids],
-                                      self.kp[ids], self.ki[ids], self.torque_limit[ids, None])
-        self.stepper.set_act(ids, self.act_cols, act)
+        if self.clamp:
+            act = clamp_speed_integrators(self.stepper.act(self.act_cols)[ids],
+                                          self.state["qpos"][ids][:, self._wq],
+                                          self.wheel_cmd[ids], self.kp[ids], self.ki[ids],
+                                          self.torque_limit[ids])
+            self.stepper.set_act(ids, self.act_cols, act)
         self._d_true = period_disturbance(q0, self.q_true, u, h)
 
     # ------------------------------------------------------------------ records
@@ -223,8 +232,7 @@ class PhysicsPlant:
         w_app = self.u_app[:, 1]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.abs(w_app) > 0.1, self.yaw_rate / w_app, np.nan)
-        sat = self.limited | np.any(np.abs(self.torque) >= 0.99 * self.torque_limit[:, None],
-                                    axis=1)
+        sat = self.limited | np.any(np.abs(self.torque) >= 0.99 * self.torque_limit, axis=1)
         out = {
             "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd, "slip_long": slip,
             "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio, "torque": self.torque,

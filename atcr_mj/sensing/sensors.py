@@ -3,9 +3,11 @@
 They turn the ground truth of tick ``k`` (``t_k = k h``) into what the robot's computer
 reads, batched over ``N`` simulations.
 
-**Encoders.** Wheel ``i`` (order fl, fr, rl, rr; left = fl, rl) reports the integer count
-``c_i = ⌊φ_i · cpr / 2π⌋`` of its absolute angle ``φ_i``. Over the period the side travels
-``Δs_side = r · (2π / cpr) · ½ (Δc_front + Δc_rear)`` and the odometric speed is
+**Encoders.** Wheel ``i`` (the robot's wheel order, the ATCR's fl, fr, rl, rr; the truth's
+``wheel_left`` says which are on the left, default fl, rl) reports the integer count
+``c_i = ⌊φ_i · cpr / 2π⌋`` of its absolute angle ``φ_i``. Over the period a side travels
+the mean of its wheels, ``Δs_side = r · (2π / cpr) · mean(Δc_i)`` (the ATCR:
+``½ (Δc_front + Δc_rear)``; a differential drive: its one wheel), and the odometric speed is
 
     v_k = (Δs_l + Δs_r) / (2h).
 
@@ -64,10 +66,20 @@ def encoder_counts(wheel_angle: Array, cpr: int) -> Array:
     return np.floor(np.asarray(wheel_angle, dtype=float) * (cpr / (2.0 * math.pi)))
 
 
-def side_distances(dcounts: Array, cpr: int, radius: float) -> tuple[Array, Array]:
-    """``(Δs_l, Δs_r)`` [m] from count increments ``(N, 4)`` in the order fl, fr, rl, rr."""
-    m = 0.5 * (2.0 * math.pi * radius / cpr)
-    return m * (dcounts[:, 0] + dcounts[:, 2]), m * (dcounts[:, 1] + dcounts[:, 3])
+ATCR_LEFT: tuple[bool, ...] = (True, False, True, False)
+"""Which wheels of the ATCR (fl, fr, rl, rr) are on the left."""
+
+
+def side_distances(dcounts: Array, cpr: int, radius: float,
+                   left: tuple[bool, ...] | Array = ATCR_LEFT) -> tuple[Array, Array]:
+    """``(Δs_l, Δs_r)`` [m] from count increments ``(N, W)``; ``left`` marks the left wheels
+    (default: the ATCR's fl, fr, rl, rr). Each side travels the mean of its wheels."""
+    is_left = np.asarray(left, dtype=bool)
+    step = 2.0 * math.pi * radius / cpr
+    sides = []
+    for cols in (np.flatnonzero(is_left), np.flatnonzero(~is_left)):
+        sides.append((step / len(cols)) * np.sum(dcounts[:, cols], axis=1))
+    return sides[0], sides[1]
 
 
 def fix_tick(j: int, fix_rate_hz: float, h: float) -> int:
@@ -124,13 +136,15 @@ class Sensors:
 
     def measure(self, k: int, truth: dict[str, Array]) -> Readings:
         """Readings at tick ``k`` from ``truth`` (``q`` (N,3), ``yaw_rate`` (N,),
-        ``wheel_angle`` (N,4)). Call once per tick, ticks consecutive after a reset."""
+        ``wheel_angle`` (N,W), optionally ``wheel_left`` (W,): the left wheels, default the
+        ATCR's). Call once per tick, ticks consecutive after a reset."""
         n_gyro = self._gyro_noise()
         counts = encoder_counts(truth["wheel_angle"], self.cfg.encoder_cpr)
         rate = np.array(truth["yaw_rate"], dtype=float)  # kept for the next tick: copy
         v = gyro = None
         if self._counts is not None:
-            ds_l, ds_r = side_distances(counts - self._counts, self.cfg.encoder_cpr, self.r)
+            ds_l, ds_r = side_distances(counts - self._counts, self.cfg.encoder_cpr, self.r,
+                                        truth.get("wheel_left", ATCR_LEFT))
             v = (ds_l + ds_r) / (2.0 * self.h)
             gyro = 0.5 * (self._rate + rate) + self.bias + self._gyro_std * n_gyro
         self._counts, self._rate = counts, rate

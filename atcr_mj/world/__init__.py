@@ -1,4 +1,4 @@
-"""Physics world: robot and trolley assets, floor friction layout, scene composition.
+"""Physics world: robot spec and assets, trolleys, floor friction layout, scene composition.
 
 The names below are imported on first use (PEP 562), so that importing a submodule for its
 config dataclass (``atcr_mj.world.robot``, ``.trolleys``, ``.floor``) does not import
@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from atcr_mj.world.floor import FloorConfig, FloorLayout, add_floor, floor_friction_at
-    from atcr_mj.world.robot import RobotConfig, load_robot_spec
+    from atcr_mj.world.robot import RobotConfig, load_robot, load_robot_spec
+    from atcr_mj.world.robot_spec import RobotSpec, read_robot_spec
     from atcr_mj.world.scene import Scene, SceneInfo, build_scene
     from atcr_mj.world.trolleys import TrolleyConfig, load_trolley_spec
 
@@ -22,7 +23,10 @@ _HOME = {
     "add_floor": "floor",
     "floor_friction_at": "floor",
     "RobotConfig": "robot",
+    "load_robot": "robot",
     "load_robot_spec": "robot",
+    "RobotSpec": "robot_spec",
+    "read_robot_spec": "robot_spec",
     "Scene": "scene",
     "SceneInfo": "scene",
     "build_scene": "scene",
@@ -34,14 +38,17 @@ __all__ = [
     "FloorConfig",
     "FloorLayout",
     "RobotConfig",
+    "RobotSpec",
     "Scene",
     "SceneInfo",
     "TrolleyConfig",
     "add_floor",
     "build_scene",
     "floor_friction_at",
+    "load_robot",
     "load_robot_spec",
     "load_trolley_spec",
+    "read_robot_spec",
 ]
 
 

@@ -1,6 +1,7 @@
 """The shipped assets (``models/`` of the repository, installed as the package
-``atcr_mj.models``): MJCF files and the ``χ(μ)`` calibration, read through
-:mod:`importlib.resources` so that editable and regular installs find the same files."""
+``atcr_mj.models``): MJCF files, the ATCR's robot spec and the ``χ(μ)`` calibration, read
+through :mod:`importlib.resources` so that editable and regular installs find the same
+files."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ if TYPE_CHECKING:
 
 PACKAGE = "atcr_mj.models"
 ROBOT_ASSET = "atcr.xml"
+ROBOT_SPEC_ASSET = "atcr.toml"  # the ATCR as a robot spec (robot.spec = "")
 TROLLEY_ASSET = "trolley.xml"
 CALIBRATION_ASSET = "calibration.json"
 

@@ -1,4 +1,11 @@
-"""ATCR robot asset (the shipped ``atcr.xml``) and its run-time overridable parameters.
+"""ATCR robot asset (the shipped ``atcr.xml``), the harness's wheel drive model and its
+run-time overridable parameters (``robot.*``).
+
+Which robot is simulated is ``robot.spec``: a robot TOML (:mod:`atcr_mj.world.robot_spec`;
+``""`` = ``models/atcr.toml``, the ATCR below). :func:`load_robot` loads its MJCF, checks the
+names, adds the harness's sensors and hitch, and for ``drive = "harness"`` robots (the ATCR)
+applies the drive model described here; a ``drive = "velocity"`` robot keeps its own
+actuators and masses.
 
 The robot is a 4-wheel skid-steer base. Ideal (no-slip, unicycle) kinematics with track ``b``
 and wheel radius ``r``: ``u_left = (v - ω b/2)/r``, ``u_right = (v + ω b/2)/r``; in MuJoCo the
@@ -61,7 +68,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atcr_mj.checks import friction, nonneg, positive
-from atcr_mj.world.assets import ROBOT_ASSET, asset, asset_path, read_text
+from atcr_mj.errors import ConfigError
+from atcr_mj.world.assets import ROBOT_ASSET, asset
+from atcr_mj.world.robot_mjcf import Wheels, add_harness_parts, check_model, check_names, open_mjcf
+from atcr_mj.world.robot_spec import RobotSpec, read_robot_spec
 
 if TYPE_CHECKING:
     import mujoco
@@ -71,7 +81,8 @@ ROBOT_XML = asset(ROBOT_ASSET)
 package is installed as files). Load specs with :func:`load_robot_spec`."""
 
 WHEELS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
-"""Wheel order used everywhere (front-left, front-right, rear-left, rear-right)."""
+"""The ATCR's wheel order (front-left, front-right, rear-left, rear-right): its actuators'
+order in ``atcr.xml``, hence the column order of its traces' wheel arrays."""
 WHEEL_JOINTS: tuple[str, ...] = tuple(f"wheel_{w}" for w in WHEELS)
 WHEEL_GEOMS: tuple[str, ...] = tuple(f"wheel_{w}_geom" for w in WHEELS)
 WHEEL_ACTUATORS: tuple[str, ...] = tuple(f"act_{w}" for w in WHEELS)
@@ -135,8 +146,18 @@ _TYRE_DAMPING = 2.0 * TYRE_DAMPING_RATIO * np.sqrt(
 
 @dataclass
 class RobotConfig:
-    """Robot parameters applied to the MjSpec before compiling (defaults = atcr.xml)."""
+    """The robot (``spec``) and the harness's drive model applied to its MjSpec before
+    compiling (defaults = atcr.xml). Every key but ``spec`` belongs to the drive model and
+    applies to robots with ``drive = "harness"`` (the built-in ATCR); a robot with
+    ``drive = "velocity"`` is simulated as its MJCF says (:mod:`atcr_mj.world.robot_spec`)."""
 
+    spec: str = field(
+        default="",
+        metadata={"help": "robot TOML file (README 'Bring your own robot'; paths in it are "
+                  "relative to it); \"\" = the built-in ATCR, models/atcr.toml. The other "
+                  "robot.* keys are the harness's drive model: they apply to robots with "
+                  "drive = \"harness\" only"},
+    )
     wheel_friction: float = field(
         default=1.0,
         metadata={
@@ -211,6 +232,7 @@ class RobotConfig:
         self.check()
 
     def check(self, prefix: str = "robot.") -> None:
+        check_names(read_robot_spec(self.spec))  # the TOML and the names in its MJCF
         friction(prefix + "wheel_friction", self.wheel_friction)
         for name, unit in (("mass", " kg"), ("speed_kp", " N*m*s/rad"), ("speed_ki", " N*m/rad"),
                            ("gear_ratio", ""), ("wheel_torque_limit", " N*m"),
@@ -236,11 +258,20 @@ TYRE_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2.0)
 """d0 = dw: the contact's effective stiffness and damping equal the solref numbers."""
 
 
-@functools.lru_cache(maxsize=1)
-def physics_dt() -> float:
-    """The physics step of the shipped ``atcr.xml`` (``<option timestep>``), read once with
-    :mod:`xml.etree` (no ``mujoco``, no compile)."""
-    opt = ET.fromstring(read_text(ROBOT_ASSET)).find("option")
+def physics_dt(spec: str = "") -> float:
+    """The physics step of the robot's MJCF (``<option timestep>``; ``spec`` = ``robot.spec``,
+    ``""`` = the shipped ``atcr.xml``), read with :mod:`xml.etree` (no ``mujoco``, no compile).
+    """
+    robot = read_robot_spec(spec)
+    return _timestep(robot.file(robot.mjcf).read_text(encoding="utf-8"), robot.mjcf_name)
+
+
+@functools.lru_cache(maxsize=8)
+def _timestep(text: str, name: str) -> float:
+    try:
+        opt = ET.fromstring(text).find("option")
+    except ET.ParseError as exc:
+        raise ConfigError("robot.spec", f"{name} is not valid XML: {exc}") from None
     ts = opt.get("timestep") if opt is not None else None
     return float(ts) if ts is not None else 0.002  # MuJoCo's default timestep
 
@@ -249,23 +280,46 @@ def _yaw_quat(yaw: float) -> list[float]:
     return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
 
 
+@dataclass(frozen=True)
+class LoadedRobot:
+    """A robot's ``MjSpec`` with the harness's parts added, and what the scene needs of it."""
+
+    spec: mujoco.MjSpec
+    robot: RobotSpec
+    wheels: Wheels
+    hitch_site: str  # "" when the robot has no hitch
+
+
+def load_robot(cfg: RobotConfig) -> LoadedRobot:
+    """Load the robot of ``cfg.spec`` (default: ``atcr.xml``), check the names its spec gives
+    (one-line ``ConfigError`` naming a missing one), add the base sensors and the hitch
+    site (:mod:`atcr_mj.world.robot_spec`); with ``drive = "harness"`` apply ``cfg``'s drive
+    model (mass, friction, PI speed loop and limits, armature, tyre)."""
+    cfg.check()
+    robot = read_robot_spec(cfg.spec)
+    spec = open_mjcf(robot)
+    wheels = check_model(spec, robot)
+    if robot.drive == "harness":
+        _apply_drive(spec, robot, wheels, cfg)
+    hitch = add_harness_parts(spec, robot)
+    return LoadedRobot(spec, robot, wheels, hitch)
+
+
 def load_robot_spec(cfg: RobotConfig) -> mujoco.MjSpec:
-    """Load ``atcr.xml`` and apply ``cfg`` (mass, friction, drive, tyre)."""
-    if cfg.mass <= 0:
-        raise ValueError(f"robot mass must be > 0, got {cfg.mass}")
-    for name in ("wheel_torque_limit", "wheel_speed_limit", "speed_kp", "speed_ki",
-                 "gear_ratio"):
-        if not getattr(cfg, name) > 0:
-            raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
-    for name in ("rotor_inertia", "gearbox_inertia", "tyre_stiffness", "tyre_damping",
-                 "wheel_damping"):
-        if not getattr(cfg, name) >= 0:
-            raise ValueError(f"{name} must be >= 0, got {getattr(cfg, name)}")
+    """The ``MjSpec`` of :func:`load_robot`."""
+    return load_robot(cfg).spec
+
+
+def _apply_drive(spec: mujoco.MjSpec, robot: RobotSpec, wheels: Wheels,
+                 cfg: RobotConfig) -> None:
+    """The harness's wheel drive (module docstring) on the wheels of ``spec``."""
     import mujoco
 
-    with asset_path(ROBOT_ASSET) as path:
-        spec = mujoco.MjSpec.from_file(str(path))
-    base = spec.body("base")
+    base = spec.body(robot.base_body)
+    if not base.mass > 0:
+        raise ConfigError("robot.spec", f'drive = "harness" scales the base body\'s mass '
+                          f"(robot.mass): give {robot.base_body!r} an <inertial> in "
+                          f"{robot.mjcf_name}")
     scale = cfg.mass / base.mass
     base.mass = cfg.mass
     base.inertia = np.asarray(base.inertia) * scale
@@ -274,25 +328,32 @@ def load_robot_spec(cfg: RobotConfig) -> mujoco.MjSpec:
         solref = list(tyre_solref(cfg))
         spec.default.geom.solref = solref  # inherited by the floor geoms (they govern the pair)
         spec.default.geom.solimp = list(TYRE_SOLIMP)
-    for g in WHEEL_GEOMS:
+    for g in wheels.geoms:
         geom = spec.geom(g)
         geom.friction = [cfg.wheel_friction, geom.friction[1], geom.friction[2]]
         if tyre:
             geom.solref = solref
             geom.solimp = list(TYRE_SOLIMP)
     armature = wheel_armature(cfg)
-    for j in WHEEL_JOINTS:
+    for j in wheels.joints:
         spec.joint(j).damping = [cfg.wheel_damping, 0.0, 0.0]  # [linear, poly terms]
         spec.joint(j).armature = armature
-    for a in WHEEL_ACTUATORS:
+    on = mujoco.mjtLimited.mjLIMITED_TRUE
+    for a in wheels.actuators:
         act = spec.actuator(a)
         # integrator dynamics, act = q*: force = Ki act - Ki q - Kp qdot, clamped
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.actearly = True
+        act.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         act.gainprm[0] = cfg.speed_ki
+        act.biasprm[0] = 0.0
         act.biasprm[1] = -cfg.speed_ki
         act.biasprm[2] = -cfg.speed_kp
+        act.forcelimited = act.ctrllimited = on
         act.forcerange = [-cfg.wheel_torque_limit, cfg.wheel_torque_limit]
         act.ctrlrange = [-cfg.wheel_speed_limit, cfg.wheel_speed_limit]
-    return spec
 
 
 def clamp_speed_integrators(act: np.ndarray, wheel_qpos: np.ndarray, wheel_cmd: np.ndarray,
@@ -311,20 +372,10 @@ def clamp_speed_integrators(act: np.ndarray, wheel_qpos: np.ndarray, wheel_cmd: 
     return np.clip(act, centre - half, centre + half)
 
 
-def set_robot_pose(spec: mujoco.MjSpec, x: float, y: float, yaw: float) -> None:
-    """Place the free base at (x, y, yaw), keeping the XML rest height (wheels on floor)."""
-    base = spec.body("base")
-    base.pos = [x, y, base.pos[2]]
-    base.quat = _yaw_quat(yaw)
-
-
-def robot_geometry(spec: mujoco.MjSpec) -> dict[str, float]:
-    """Wheel radius, half-track (wheel centre to base centre, lateral) and wheelbase [m]."""
-    r = float(spec.geom("wheel_fl_geom").size[0])
-    fl, rl = spec.body("wheel_fl").pos, spec.body("wheel_rl").pos
-    fr = spec.body("wheel_fr").pos
-    return {
-        "wheel_radius": r,
-        "half_track": float(abs(fl[1] - fr[1]) / 2),
-        "wheelbase": float(fl[0] - rl[0]),
-    }
+def set_robot_pose(spec: mujoco.MjSpec, x: float, y: float, yaw: float,
+                   base: str = "base") -> None:
+    """Place the free body ``base`` at (x, y, yaw), keeping the XML rest height (wheels on the
+    floor); its orientation in the XML is replaced (a base body stands upright)."""
+    body = spec.body(base)
+    body.pos = [x, y, body.pos[2]]
+    body.quat = _yaw_quat(yaw)

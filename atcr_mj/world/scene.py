@@ -1,29 +1,24 @@
 """Scene composition: robot + floor (+ patches) + a coupled chain of 0-10 trolleys.
 
-Built with ``mujoco.MjSpec`` (robot XML as the root spec so its options are kept:
-dt 2 ms, implicitfast, elliptic cones, impratio 10; trolleys attached with a prefix
-``trolley{k}_``). All config overrides are applied in the spec before ``compile()``.
+Built with ``mujoco.MjSpec``: the robot of ``robot.spec`` (:func:`~atcr_mj.world.robot.load_robot`:
+its MJCF, checked, with the harness's sensors and hitch added) is the root spec, so its
+options are kept (the ATCR's: dt 2 ms, implicitfast, elliptic cones, impratio 10); trolleys
+are attached with a prefix ``trolley{k}_``. All config overrides are applied in the spec
+before ``compile()``; the robot's file is never written.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from atcr_mj.errors import ConfigError
 from atcr_mj.world.couplings import HitchModel
 from atcr_mj.world.floor import FloorConfig, add_floor
-from atcr_mj.world.robot import (
-    SENSORS,
-    WHEEL_ACTUATORS,
-    WHEEL_GEOMS,
-    WHEEL_JOINTS,
-    RobotConfig,
-    load_robot_spec,
-    robot_geometry,
-    set_robot_pose,
-)
+from atcr_mj.world.robot import RobotConfig, load_robot, set_robot_pose
 from atcr_mj.world.trolleys import CASTERS, TrolleyConfig, add_trolley_chain, check_n_trolleys
 
 __all__ = ["Scene", "SceneInfo", "build_scene"]
@@ -36,12 +31,12 @@ class SceneInfo:
     base_body_id: int
     base_qpos_adr: int  # qpos[adr:adr+3] = position, [adr+3:adr+7] = quat (w, x, y, z)
     base_dof_adr: int  # qvel[adr:adr+3] = world lin. vel, [adr+3:adr+6] = body ang. vel
-    wheel_actuator_ids: tuple[int, ...]  # (fl, fr, rl, rr)
+    wheel_actuator_ids: tuple[int, ...]  # in model order (the ATCR: fl, fr, rl, rr)
     wheel_joint_ids: tuple[int, ...]
     wheel_dof_adrs: tuple[int, ...]
     wheel_qpos_adrs: tuple[int, ...]
     wheel_geom_ids: tuple[int, ...]
-    sensor_adr: dict[str, int]  # robot sensors, then the hitch sensors
+    sensor_adr: dict[str, int]  # every named sensor (robot, harness base sensors, hitch)
     sensor_dim: dict[str, int]
     floor_geom_ids: tuple[int, ...]  # all floor geoms: base floor first, then patch tiles
     floor_mu: tuple[float, ...]  # nominal sliding mu per floor geom
@@ -54,7 +49,7 @@ class SceneInfo:
     caster_geom_ids: tuple[int, ...]
     tendon_ids: tuple[int, ...]  # hitch coupling first (drawbar: legs l, r per coupling)
     tendon_lengths: tuple[float, ...]  # rope length L (upper limit) / drawbar leg rest length
-    hitch_site_id: int
+    hitch_site_id: int  # -1 when the robot has no hitch
     wheel_radius: float
     half_track: float  # lateral wheel-centre to base-centre distance (track = 2x)
     wheelbase: float
@@ -63,10 +58,19 @@ class SceneInfo:
     coupling: str = "none"  # trolley.coupling ("drawbar" | "rope"), "none" without trolleys
     hitch_sensor_names: tuple[str, ...] = ()  # read by couplings.hitch_force
     hitch: HitchModel = HitchModel("none")  # constants of couplings.hitch_force
+    wheel_left: tuple[bool, ...] = (True, False, True, False)  # per wheel: on the left side
+    drive: str = "harness"  # robot spec's drive: "harness" (PI integrators) or "velocity"
+    wheel_speed_limit: float = float("inf")  # rad/s, the limit the mapper keeps
+    robot: str = "atcr.toml"  # the robot spec's identity (resolved TOML path)
 
     @property
     def track(self) -> float:
         return 2.0 * self.half_track
+
+    @property
+    def wheel_sides(self) -> tuple[int, ...]:
+        """Side of each wheel, 0 = left, 1 = right (the mapper's ``sides``)."""
+        return tuple(0 if left else 1 for left in self.wheel_left)
 
     def sensor(self, data: mujoco.MjData, name: str) -> np.ndarray:
         """View of ``data.sensordata`` for the named sensor."""
@@ -123,37 +127,52 @@ def build_scene(
     if len(pose) != 3:
         raise ValueError(f"robot_pose must be (x, y, yaw), got {robot_pose}")
 
-    spec = load_robot_spec(robot)
+    loaded = load_robot(robot)
+    spec, rs, wheels = loaded.spec, loaded.robot, loaded.wheels
     spec.modelname = "atcr_scene"
-    set_robot_pose(spec, *pose)
-    geo = robot_geometry(spec)
+    set_robot_pose(spec, *pose, base=rs.base_body)
+    if n_trolleys and not loaded.hitch_site:
+        raise ConfigError("trolleys", f"the robot of {rs.name} has no hitch (hitch_site or "
+                          f"hitch_pos) to tow {n_trolleys} trolleys; allowed: 0")
     layout = add_floor(spec, floor)
-    hitch_x = float(spec.site("hitch").pos[0])
-    chain = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x)
+    hitch = spec.site(loaded.hitch_site) if loaded.hitch_site else None
+    hitch_x = float(hitch.pos[0]) if hitch is not None else 0.0
+    hitch_z = (float(spec.body(rs.base_body).pos[2] + hitch.pos[2]) if hitch is not None
+               else None)
+    chain = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x, loaded.hitch_site,
+                              hitch_z=hitch_z)
     trolley_bodies, tendon_names = chain.bodies, chain.tendons
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
     spec.visual.global_.offheight = max(spec.visual.global_.offheight, 720)
-    model = spec.compile()
+    try:
+        with warnings.catch_warnings():  # the robot's <option> is kept over the trolleys' own
+            warnings.filterwarnings("ignore", "Attach conflict", UserWarning)
+            model = spec.compile()
+    except ValueError as exc:
+        raise ConfigError("robot.spec", f"MuJoCo cannot compile the scene of {rs.mjcf_name}: "
+                          f"{' '.join(str(exc).split())}") from None
 
     def gid(name: str) -> int:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
 
     patch_tiles = [i for i, k in enumerate(layout.patch_index) if k >= 0]
-    base_jnt = model.body("base").jntadr[0]
-    wheel_j = tuple(model.joint(j).id for j in WHEEL_JOINTS)
+    base = model.body(rs.base_body)
+    base_jnt = base.jntadr[0]
+    wheel_j = tuple(model.joint(j).id for j in wheels.joints)
     tb_ids = tuple(model.body(b).id for b in trolley_bodies)
     t_jnt = [int(model.body_jntadr[b]) for b in tb_ids]
+    sensors = [model.sensor(i) for i in range(model.nsensor) if model.sensor(i).name]
     info = SceneInfo(
-        base_body_id=model.body("base").id,
+        base_body_id=base.id,
         base_qpos_adr=int(model.jnt_qposadr[base_jnt]),
         base_dof_adr=int(model.jnt_dofadr[base_jnt]),
-        wheel_actuator_ids=tuple(model.actuator(a).id for a in WHEEL_ACTUATORS),
+        wheel_actuator_ids=tuple(model.actuator(a).id for a in wheels.actuators),
         wheel_joint_ids=wheel_j,
         wheel_dof_adrs=tuple(int(model.jnt_dofadr[j]) for j in wheel_j),
         wheel_qpos_adrs=tuple(int(model.jnt_qposadr[j]) for j in wheel_j),
-        wheel_geom_ids=tuple(gid(g) for g in WHEEL_GEOMS),
-        sensor_adr={s: int(model.sensor(s).adr[0]) for s in (*SENSORS, *chain.hitch_sensors)},
-        sensor_dim={s: int(model.sensor(s).dim[0]) for s in (*SENSORS, *chain.hitch_sensors)},
+        wheel_geom_ids=tuple(gid(g) for g in wheels.geoms),
+        sensor_adr={s.name: int(s.adr[0]) for s in sensors},
+        sensor_dim={s.name: int(s.dim[0]) for s in sensors},
         floor_geom_ids=tuple(gid(n) for n in layout.names),
         floor_mu=layout.mu,
         patch_geom_ids=tuple(gid(layout.names[i]) for i in patch_tiles),
@@ -167,14 +186,19 @@ def build_scene(
         ),
         tendon_ids=tuple(model.tendon(t).id for t in tendon_names),
         tendon_lengths=chain.rest_lengths,
-        hitch_site_id=model.site("hitch").id,
-        wheel_radius=geo["wheel_radius"],
-        half_track=geo["half_track"],
-        wheelbase=geo["wheelbase"],
+        hitch_site_id=model.site(loaded.hitch_site).id if loaded.hitch_site else -1,
+        wheel_radius=rs.wheel_radius,
+        half_track=rs.track / 2,
+        wheelbase=rs.wheelbase,
         n_trolleys=n_trolleys,
         robot_pose=pose,
         coupling=chain.hitch.coupling,
         hitch_sensor_names=chain.hitch_sensors,
         hitch=chain.hitch,
+        wheel_left=wheels.left,
+        drive=rs.drive,
+        wheel_speed_limit=(robot.wheel_speed_limit if rs.drive == "harness"
+                           else rs.max_wheel_speed),
+        robot=rs.identity,
     )
     return Scene(spec=spec, model=model, info=info)

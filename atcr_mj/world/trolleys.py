@@ -323,13 +323,20 @@ def add_trolley_chain(
     n: int,
     robot_pose: tuple[float, float, float],
     hitch_x: float,
+    hitch_site: str = "hitch",
     slack: float = 0.005,
+    hitch_z: float | None = None,
 ) -> ChainLayout:
     """Attach ``n`` trolleys in a straight line behind the robot and couple them.
 
     Trolleys are placed along ``-x`` of the robot heading: ropes ``slack`` m shorter than
     their length (no initial tension), drawbars at their rest length (no initial force).
-    ``hitch_x`` is the hitch's x in the robot frame. Adds the hitch sensors.
+    ``hitch_site`` is the robot's site the first coupling pins to (the robot spec's
+    ``hitch_site``, or the site the harness added at its ``hitch_pos``), ``hitch_x`` its x in
+    the robot frame and ``hitch_z`` its height above the floor at rest (``None``: level with
+    the trolleys' tow sites, 0.2 m, as the ATCR's). A hitch at another height gets its first
+    coupling's horizontal run shortened, so that the coupling still starts at its length.
+    Adds the hitch sensors.
     """
     check_n_trolleys(n)
     if cfg.coupling not in COUPLINGS:
@@ -343,13 +350,22 @@ def add_trolley_chain(
     rests: list[float] = []
     hitch = HitchModel("none")
     s = hitch_x  # along-heading coordinate of the previous tow point
-    prev_site, length = "hitch", cfg.hitch_length
+    prev_site, length = hitch_site, cfg.hitch_length
     for k in range(1, n + 1):
         child = load_trolley_spec(cfg)
         fx = float(child.site("tow_front").pos[0])
         rx = float(child.site("tow_rear").pos[0])
         pl, pr = (np.asarray(child.site(f"bar_{side}").pos, dtype=float) for side in "lr")
-        centre = s - length - fx if drawbar else s - (length - slack) - fx
+        run = length if drawbar else length - slack  # the coupling's length at the start
+        if k == 1 and hitch_z is not None:
+            dz = hitch_z - float(child.body("frame").pos[2] + child.site("tow_front").pos[2])
+            if abs(dz) >= run:
+                raise ConfigError("trolley.hitch_length", f"must exceed the {abs(dz):.3f} m "
+                                  "height between the robot's hitch and the trolley's tow "
+                                  f"site, got {cfg.hitch_length}")
+            if abs(dz) > 1e-6:
+                run = float(np.sqrt(run**2 - dz**2))
+        centre = s - run - fx
         xy = np.array([x0, y0]) + centre * heading
         frame = spec.worldbody.add_frame(pos=[xy[0], xy[1], 0.0], quat=quat)
         prefix = f"trolley{k}_"
