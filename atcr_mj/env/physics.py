@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco as mj
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
 
@@ -31,6 +32,11 @@ from ..engines.base import Loop
 from ..engines.physics import PhysicsPlant
 from ..engines.steppers import DataStepper
 from ..outdir import mujoco_log
+
+# Importing dm_control routes every MuJoCo warning of the process to absl logging; restore
+# MuJoCo's own handler (stderr and MUJOCO_LOG.TXT, which a run sends to its folder:
+# outdir.mujoco_log). Faults are read from ``mjData.warning`` either way.
+mj.set_mju_user_warning(None)
 
 
 class HarnessPhysics(mujoco.Physics):
