@@ -60,7 +60,8 @@ class Trace:
         return tr
 
     def put(self, k: int, t: float, extras: dict[str, Array], **values: Array) -> None:
-        """Record tick ``k``; a value without the batch axis (``rho``, ``bound``) is broadcast."""
+        """Record tick ``k``; a value without the batch axis (``rho``, ``bound``) or with a
+        batch axis of 1 (the reference, shared by the runs) is broadcast."""
         self.t[k] = t
         for group in (values, extras):
             for name, val in group.items():
@@ -69,6 +70,8 @@ class Trace:
                     arr = np.asarray(val, dtype=float)
                     if arr.ndim == 0 or (name in ("rho", "bound") and arr.ndim == 1):
                         arr = np.broadcast_to(arr, (self._n,) + arr.shape)
+                    elif arr.shape[0] == 1:
+                        arr = np.broadcast_to(arr, (self._n,) + arr.shape[1:])
                     buf = self.data[name] = np.full((self._K,) + arr.shape, np.nan)
                 buf[k] = val  # numpy broadcasts (3,) into (N, 3)
 

@@ -10,6 +10,7 @@ from ..checks import cli_float, cli_int
 from ..errors import ConfigError
 from ..trace import check_out_dir
 from .common import DEFAULTS, TARGETS
+from .sweeps import KINEMATIC_SECONDS
 from .timing import run_bench
 
 
@@ -62,6 +63,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-render", action="store_true", help="skip the render frame rate")
     p.add_argument("--render-frames", type=cli_int(1, 100000), default=90,
                    help="frames to time, 1..100000 (default 90)")
+    p.add_argument("--kinematic-seconds", type=cli_float(MAX_SECONDS),
+                   default=KINEMATIC_SECONDS,
+                   help=f"simulated seconds of the kinematic paper_circle run, (0, "
+                   f"{MAX_SECONDS:g}] (default %(default)s)")
 
 
 def check_json_path(path: Path) -> None:
@@ -83,6 +88,7 @@ def cli(args: argparse.Namespace) -> int:
 
     res = run_bench(args.nsim, args.seconds, args.repeats, args.nthread,
                     render=not args.no_render, render_frames=args.render_frames,
+                    kinematic_seconds=args.kinematic_seconds,
                     log=lambda m: print(m, file=sys.stderr, flush=True))
     print(format_report(res))
     if args.json:

@@ -27,7 +27,8 @@ class BenchDefaults(TypedDict):
 DEFAULTS: BenchDefaults = {"nsim": 32, "seconds": 4.0, "repeats": 3}
 U_CONST = (0.6, 0.2)  # the tow circle's steady (v, ω): R = 3 m at 0.6 m/s
 TARGETS = {"closed_loop_over_bare": ("<=", 1.10), "naive_over_closed_loop": (">=", 1.8),
-           "thread_speedup": (">=", 1.8), "single_run_overhead": ("<=", 1.5)}
+           "thread_speedup": (">=", 1.8), "single_run_overhead": ("<=", 1.5),
+           "sweep_over_bare": ("<=", 1.25), "kinematic_realtime": (">=", 20.0)}
 
 
 def configs(nsim: int, seconds: float, engine: str = "batch") -> list[ScenarioConfig]:
@@ -103,4 +104,4 @@ class Clock:
     def result(self) -> dict[str, float]:
         end, cend = time.perf_counter(), time.process_time()
         return {"setup": self.t_setup - self.t0, "loop": end - self.t_setup,
-                "loop_cpu": cend - self.c_setup}
+                "loop_cpu": cend - self.c_setup, "setup_cpu": self.c_setup - self.c0}

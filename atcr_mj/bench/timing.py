@@ -21,6 +21,7 @@ from .common import (
 from .loops import bare_batch, bare_mj_step, harness
 from .naive import naive_loop
 from .rendering import render_fps
+from .sweeps import KINEMATIC_SECONDS, kinematic_run, sweep_path
 
 
 class _TimingBase(TypedDict):
@@ -31,6 +32,9 @@ class _TimingBase(TypedDict):
     median_setup_s: float
     median_loop_cpu_s: float
     min_loop_s: float
+    median_total_s: float
+    min_total_s: float
+    median_total_cpu_s: float
 
 
 class Timing(_TimingBase, total=False):
@@ -43,13 +47,18 @@ def _median(xs: list[float]) -> float:
     return float(statistics.median(xs))
 
 
-def _ratios(s: dict[str, float]) -> dict[str, float]:
-    """The four headline ratios from one set of timings (medians or best)."""
+def _ratios(s: dict[str, float], total: dict[str, float],
+            kinematic_seconds: float) -> dict[str, float]:
+    """The six headline ratios from one set of loop timings ``s`` and setup + loop timings
+    ``total`` (medians, best or CPU seconds). The sweep compiles its own scenes, so it is
+    compared with the bare batch's setup + loop; the rest compare stepping phases."""
     return {
         "closed_loop_over_bare": s["closed_loop"] / s["bare_batch"],
         "naive_over_closed_loop": s["naive_loop"] / s["closed_loop"],
         "thread_speedup": s["bare_batch_1thread"] / s["bare_batch"],
         "single_run_overhead": s["single_run_harness"] / s["single_run_bare"],
+        "sweep_over_bare": s["sweep"] / total["bare_batch"],
+        "kinematic_realtime": kinematic_seconds / s["kinematic_run"],
     }
 
 
@@ -78,15 +87,17 @@ def _measure(tasks: dict[str, Callable[[], dict[str, float]]], repeats: int,
 def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"],
               repeats: int = DEFAULTS["repeats"], nthread: int = 0, render: bool = True,
               render_frames: int = 90, closed_loop_threads: bool = True,
-              log: Callable[[str], object] | None = None, progress: bool = True) -> dict:
+              log: Callable[[str], object] | None = None, progress: bool = True,
+              kinematic_seconds: float = KINEMATIC_SECONDS) -> dict:
     """Run every measurement ``repeats`` times; return ``{"ratios", "timings", "config",
-    "render"}`` (see :mod:`atcr_mj.bench`). ``log`` gets one line per measurement (none when
+    "render"}`` (see :mod:`atcr_mj.bench`); the kinematic run simulates
+    ``kinematic_seconds``. ``log`` gets one line per measurement (none when
     :func:`atcr_mj.progress.quiet`); ``progress`` shows a bar over the measurements on a
     terminal (:func:`atcr_mj.progress.enabled`)."""
     import mujoco
 
-    if nsim < 1 or seconds <= 0 or repeats < 1:
-        raise ValueError("nsim and repeats must be >= 1 and seconds > 0")
+    if nsim < 1 or seconds <= 0 or repeats < 1 or kinematic_seconds <= 0:
+        raise ValueError("nsim and repeats must be >= 1, seconds and kinematic_seconds > 0")
     many, one = configs(nsim, seconds), configs(1, seconds, engine="mujoco")
     n_all = nthread if nthread > 0 else cpu_count()
     tasks = {
@@ -96,6 +107,8 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         "bare_batch_1thread": lambda: bare_batch(many, 1),
         "single_run_harness": lambda: harness(one, "data"),
         "single_run_bare": lambda: bare_mj_step(one[0]),
+        "sweep": lambda: sweep_path(nsim, seconds, n_all),
+        "kinematic_run": lambda: kinematic_run(kinematic_seconds),
     }
     if closed_loop_threads:
         tasks["closed_loop_1thread"] = lambda: harness(many, "batch", 1)
@@ -104,6 +117,7 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         short = configs(min(nsim, 2), 0.1)  # > the first lidar fix (sensing.fix_latency)
         bare_batch(short, nthread), harness(short), naive_loop(short)
         harness(short[:1], "data"), bare_mj_step(short[0])
+        sweep_path(min(nsim, 2), 0.1, n_all), kinematic_run(0.1)
 
     with progress_bars.bar(1 + repeats * len(tasks) + int(render), "step", "bench",
                            show=progress) as bar:
@@ -114,18 +128,25 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
             bar.update()
     timings: dict[str, Timing] = {}
     for name, rs in runs.items():
-        loops, setups, cpus = ([x[k] for x in rs] for k in ("loop", "setup", "loop_cpu"))
+        loops, setups, cpus, scpus = ([x[k] for x in rs]
+                                      for k in ("loop", "setup", "loop_cpu", "setup_cpu"))
+        totals = [a + b for a, b in zip(loops, setups, strict=True)]
         timings[name] = {"loop_s": loops, "setup_s": setups, "loop_cpu_s": cpus,
                          "median_loop_s": _median(loops), "median_setup_s": _median(setups),
-                         "median_loop_cpu_s": _median(cpus), "min_loop_s": min(loops)}
+                         "median_loop_cpu_s": _median(cpus), "min_loop_s": min(loops),
+                         "median_total_s": _median(totals), "min_total_s": min(totals),
+                         "median_total_cpu_s": _median([a + b for a, b in zip(
+                             cpus, scpus, strict=True)])}
         if "diverged" in rs[0]:
             timings[name]["diverged"] = int(rs[-1]["diverged"])
     med = {k: v["median_loop_s"] for k, v in timings.items()}
     cpu = {k: v["median_loop_cpu_s"] for k, v in timings.items()}
-    ratios = _ratios(med)
+    ratios = _ratios(med, {k: v["median_total_s"] for k, v in timings.items()},
+                     kinematic_seconds)
     if closed_loop_threads:
         ratios["closed_loop_thread_speedup"] = med["closed_loop_1thread"] / med["closed_loop"]
-    best_ratios = _ratios({k: v["min_loop_s"] for k, v in timings.items()})
+    best_ratios = _ratios({k: v["min_loop_s"] for k, v in timings.items()},
+                          {k: v["min_total_s"] for k, v in timings.items()}, kinematic_seconds)
     # the same comparisons in CPU seconds (work, insensitive to other processes); the
     # closed loop's own work is its 1-thread run when measured (no thread-pool spinning)
     cl = "closed_loop_1thread" if closed_loop_threads else "closed_loop"
@@ -133,6 +154,8 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         "closed_loop_over_bare": cpu[cl] / cpu["bare_batch_1thread"],
         "naive_over_closed_loop": cpu["naive_loop"] / cpu[cl],
         "single_run_overhead": cpu["single_run_harness"] / cpu["single_run_bare"],
+        "sweep_over_bare": cpu["sweep"] / timings["bare_batch"]["median_total_cpu_s"],
+        "kinematic_realtime": kinematic_seconds / cpu["kinematic_run"],
         "harness_python_ms_per_tick": 1e3 * (cpu[cl] - cpu["bare_batch_1thread"])
         / ticks(many[0]),
         "single_run_python_ms_per_tick": 1e3 * (cpu["single_run_harness"]
@@ -152,5 +175,6 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
                    "nthread": nthread, "threads_used": n_all, "cpu_count": os.cpu_count(),
                    "cpus_available": cpu_count(), "mujoco": mujoco.__version__,
                    "floor_mu": list(MU_RANGE), "substeps": nstep, "ticks": ticks(many[0]),
-                   "physics_steps": steps},
+                   "physics_steps": steps, "kinematic_scenario": "paper_circle",
+                   "kinematic_seconds": kinematic_seconds},
     }

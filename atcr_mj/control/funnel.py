@@ -108,6 +108,7 @@ class Funnel:
         self.k = np.asarray(cfg.k_rho, dtype=float)
         self.eps = np.asarray(cfg.eps, dtype=float)
         self.r_max = float(cfg.r_max)
+        self._consts_cache: tuple[float, dict[tuple, tuple[Array, ...]]] | None = None
 
     def _decay(self, t: float) -> Array:
         """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``).
@@ -132,24 +133,44 @@ class Funnel:
         """The constraint ``ε_i ρ_i(t)``, shape (3,)."""
         return self.eps * self.rho(t)
 
+    def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
+        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` of ``axes`` at ``t``: they depend on ``t`` only, and a
+        control tick asks for them several times (two transforms, the controller's ``ρ̈``),
+        so they are kept for the last ``t`` (the same floats as computing them anew)."""
+        key = (max(float(t), 0.0), axes.start, axes.stop, axes.step)
+        cache = self._consts_cache
+        if cache is None or cache[0] != key[0]:
+            cache = self._consts_cache = (key[0], {})
+        c = cache[1].get(key)
+        if c is None:
+            rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
+            eps = self.eps[axes]
+            er = eps * rho
+            c = cache[1][key] = (rho, rho_dot, self.rho_ddot(t)[axes], er, er**2,
+                                 -eps * rho_dot)
+        return c
+
+    def rho_ddot_of(self, t: float, axes: slice) -> Array:
+        """``ρ̈(t)[axes]`` (cached per ``t`` like the transform's constants)."""
+        return self._consts(t, axes)[2]
+
     def transform(self, e: Array, t: float, axes: slice = slice(None)) -> FunnelState:
         """``η``, ``Λ``, ``Φ`` of eq. (22) for errors ``e`` (N, 3), with the exit policy.
 
         ``axes`` selects the funnel axes ``e`` holds (``slice(0, 2)``: ``e`` is (N, 2) of x, y);
         the transform is element-wise, so a subset costs proportionally less.
         """
-        rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
-        eps = self.eps[axes]
-        er = eps * rho
+        rho, rho_dot, _, er, er2, neps_rho_dot = self._consts(t, axes)
         r_raw = e / er
-        violated = np.abs(r_raw) >= 1.0
+        a = np.abs(r_raw)
+        violated = a >= 1.0
         r_f = np.where(np.isnan(r_raw), 0.0, r_raw)  # ±inf are clipped below
-        clipped = np.abs(r_f) >= self.r_max
-        r = np.clip(r_f, -self.r_max, self.r_max)
+        clipped = a >= self.r_max  # |r_f| >= r_max: NaN rows (r_f = 0) compare False either way
+        r = np.minimum(np.maximum(r_f, -self.r_max), self.r_max)
         ec = r * er
-        den = er**2 - ec**2
+        den = er2 - ec**2
         eta = np.arctanh(r)
         Lam = er / den
-        Phi = -eps * rho_dot * ec / den
-        margin = 1.0 - np.abs(r_raw)
+        Phi = neps_rho_dot * ec / den
+        margin = 1.0 - a
         return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated, clipped)

@@ -106,7 +106,9 @@ def _H(eta: Array, k1: Array, k2: Array, k3: Array, p: float, delta: float) -> A
 
 
 def _dH(eta: Array, k1, k2, k3, p: float, delta: float, floor: float) -> Array:
-    return k1 + k2 * d_sgn_pow(eta, p, delta, floor) + k3 * d_sgn(eta, delta)
+    out = k1 + k2 * d_sgn_pow(eta, p, delta, floor)
+    # the exact sign's derivative is 0: k3 · 0 adds nothing (k1 > 0, so never to a −0.0)
+    return out + k3 * d_sgn(eta, delta) if delta > 0 else out
 
 
 class PPC:
@@ -148,7 +150,7 @@ class PPC:
         m = ref.v + (-Phi - H) / Lam - d_hat[:, :2]
         # analytic derivative along the nominal loop (identities inside the funnel)
         eps, rho = F.eps[:2], fs.rho
-        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot(t)[:2]
+        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot_of(t, slice(0, 2))
         ec = fs.r * eps * rho
         ed = (-Phi - H) / Lam if e_dot is None else e_dot
         # where the exit policy clips, the law sees e_c = ±r_max ε ρ(t): ė_c = e_c ρ̇ / ρ
@@ -175,7 +177,7 @@ class PPC:
         c, F = self.cfg, self.funnel
         k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
         eps, rho = F.eps[:2], fs.rho
-        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot(t)[:2]
+        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot_of(t, slice(0, 2))
         er = eps * rho
         ec = fs.r * er  # the error the law sees (clipped to ±r_max ε ρ by the exit policy)
         ff = rho_dot * ec / rho
@@ -196,7 +198,9 @@ class PPC:
         e_dot = None if self.u_prev is None else model_error_rate(q, self.u_prev, d_hat, ref)
         m, m_dot, _ = self.planar(t, e_xy, ref, d_hat, d_hat_dot, e_dot)
         v, phi, phi_dot = self.shaper(m, m_dot)
-        e = np.concatenate([e_xy, wrap_angle(q[:, 2] - phi)[:, None]], axis=1)
+        e = np.empty((len(q), 3))
+        e[:, :2] = e_xy
+        e[:, 2] = wrap_angle(q[:, 2] - phi)
         fs = self.funnel.transform(e[:, 2:], t, slice(2, 3))
         eta3, Lam3, Phi3 = fs.eta[:, 0], fs.Lambda[:, 0], fs.Phi[:, 0]
         H3 = _H(eta3, self.k1[2], self.k2[2], self.k3[2], c.p, c.delta)
@@ -206,5 +210,7 @@ class PPC:
             w = phi_dot - d_hat[:, 2] + fs.rho_dot[0] * ec3 / fs.rho[0] - er3 * H3
         else:
             w = phi_dot - d_hat[:, 2] + (-Phi3 - H3) / Lam3
-        self.u_prev = np.stack([v, w], axis=1)
-        return ControlOutput(np.stack([v, w], axis=1), e, phi, phi_dot, m)
+        u = np.empty((len(q), 2))
+        u[:, 0], u[:, 1] = v, w
+        self.u_prev = u.copy()
+        return ControlOutput(u, e, phi, phi_dot, m)

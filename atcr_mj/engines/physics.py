@@ -83,7 +83,9 @@ def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
     dq = q1 - q0
     mid = q0[:, 2] + 0.5 * dq[:, 2]
     s = np.sinc(dq[:, 2] / (2 * np.pi)) * u[:, 0]  # np.sinc(x) = sin(πx)/(πx)
-    return dq / h - np.column_stack([np.cos(mid) * s, np.sin(mid) * s, u[:, 1]])
+    tu = np.empty_like(dq)  # the columns written in place (no column_stack per tick)
+    tu[:, 0], tu[:, 1], tu[:, 2] = np.cos(mid) * s, np.sin(mid) * s, u[:, 1]
+    return dq / h - tu
 
 
 # ----------------------------------------------------------------------------- plant
@@ -169,12 +171,13 @@ class PhysicsPlant:
             self._warn0 = s["warnings"].copy()
         qpos, qvel, a, d = s["qpos"], s["qvel"], self._qadr, self._dadr
         self._theta = unwrap_towards(yaw_of_quat(qpos[:, a + 3 : a + 7]), self._theta)
-        self.q_true = np.column_stack([qpos[:, a], qpos[:, a + 1], self._theta])
+        q = self.q_true = np.empty((len(qpos), 3))  # a new array: advance() keeps the last
+        q[:, 0], q[:, 1], q[:, 2] = qpos[:, a], qpos[:, a + 1], self._theta
         self.yaw_rate = qvel[:, d + 5].copy()  # free joint: body-frame angular velocity
         vel = qvel[:, d : d + 2]  # world-frame linear velocity of the base origin
         c, sn = np.cos(self._theta), np.sin(self._theta)
-        self.v_body = np.column_stack([c * vel[:, 0] + sn * vel[:, 1],
-                                       -sn * vel[:, 0] + c * vel[:, 1]])
+        vb = self.v_body = np.empty((len(qpos), 2))
+        vb[:, 0], vb[:, 1] = c * vel[:, 0] + sn * vel[:, 1], -sn * vel[:, 0] + c * vel[:, 1]
         self.wheel_speed = qvel[:, self.wdof]
         self.torque = s["actuator_force"][:, self.act]
 

@@ -79,10 +79,11 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
 
 
 def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: int = 0,
-        progress: bool = False, on_chunk: Callable[[list[dict]], None] | None = None
-        ) -> list[dict]:
+        progress: bool = False, on_chunk: Callable[[list[dict]], None] | None = None,
+        figures: bool = True) -> list[dict]:
     """Resume the sweep ``spec`` of ``rows`` in ``out`` with the backend ``run_chunks``
-    (``chunk`` rows at most per chunk, 0 = whole batch groups); all records in row order."""
+    (``chunk`` rows at most per chunk, 0 = whole batch groups); all records in row order.
+    ``figures=False`` never renders the heatmaps (``atcr-mj bench`` times the rest)."""
     with Store(out, spec) as store:
         done = store.finished({r.id for r in rows})
         todo = [r for r in rows if r.id not in done]
@@ -91,14 +92,15 @@ def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: in
                                 initial=len(done))
         # under the row bar, the closed loop of the running chunk (simulated time)
         with bar, progress_bars.stage(simulations=progress):
-            write_outputs(out, spec, list(done.values()), len(rows), figures=not todo)
+            write_outputs(out, spec, list(done.values()), len(rows),
+                          figures=figures and not todo)
             for chunk_rows, metrics in run_chunks(make_chunks(todo, chunk)) if todo else ():
                 recs = [make_record(r, m) for r, m in zip(chunk_rows, metrics, strict=True)]
                 store.append(recs)
                 done.update((r["id"], r) for r in recs)
                 bar.update(len(recs))
-                figs = (time.monotonic() - last_fig >= FIGURE_INTERVAL_S
-                        or len(done) == len(rows))
+                figs = figures and (time.monotonic() - last_fig >= FIGURE_INTERVAL_S
+                                    or len(done) == len(rows))
                 write_outputs(out, spec, list(done.values()), len(rows), figures=figs)
                 if figs:
                     last_fig, stale = time.monotonic(), False
@@ -106,6 +108,6 @@ def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: in
                     stale = True
                 if on_chunk is not None:
                     on_chunk(recs)
-            if stale:  # e.g. Ray lost a chunk: the figures of what did finish
+            if stale and figures:  # e.g. Ray lost a chunk: the figures of what did finish
                 write_outputs(out, spec, list(done.values()), len(rows))
     return sorted(done.values(), key=lambda r: r["index"])
