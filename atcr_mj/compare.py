@@ -1,4 +1,7 @@
-"""The paper's comparison (Sec. IV, Table 1): PPC+ASMDOB, PPC+ESO, SMC and PID on one scenario.
+"""The paper's comparison (Sec. IV, Table 1): PPC+ASMDOB, PPC+ESO, SMC and PID on one scenario,
+and a fifth row the paper does not have: NMPC+ASMDOB (:mod:`atcr_mj.control.nmpc`), the
+alternative a practitioner would weigh the scheme against (without CasADi, the optional extra
+``atcr-mj[nmpc]``, that row is left out with a warning).
 
 Each method is a normal run (its own folder with metrics.json and trace.npz); the comparison
 adds ``table.md`` / ``table.csv`` in Table 1's layout (absolute error RMS/MAX/MEAN on x and y)
@@ -24,6 +27,7 @@ METHODS: tuple[tuple[str, str, str], ...] = (
     ("PPC+ESO", "ppc", "eso"),
     ("SMC", "smc", "none"),
     ("PID", "pid", "none"),
+    ("NMPC+ASMDOB", "nmpc", "asmdob"),
 )
 
 PAPER_TABLE1: dict[str, tuple[float, float, float, float, float, float]] = {
@@ -35,9 +39,18 @@ COLUMNS = ("x RMS", "x MAX", "x MEAN", "y RMS", "y MAX", "y MEAN")
 
 
 def method_configs(cfg: ScenarioConfig) -> list[tuple[str, ScenarioConfig]]:
-    """One validated config per method (all validated before anything runs or is written)."""
+    """One validated config per method (all validated before anything runs or is written);
+    the NMPC's only when CasADi is installed."""
+    import importlib.util
+
     out = []
     for label, ctrl, obs in METHODS:
+        if ctrl == "nmpc" and importlib.util.find_spec("casadi") is None:
+            import sys
+
+            sys.stderr.write("atcr-mj: warning: no NMPC+ASMDOB row: CasADi is not installed "
+                             "(pip install 'atcr-mj[nmpc]')\n")
+            continue
         c = copy.deepcopy(cfg)
         c.controller, c.observer = ctrl, obs
         out.append((label, validate(c)))
@@ -78,7 +91,8 @@ def table_csv(rows: list[list]) -> str:
 def compare(
     cfg: ScenarioConfig, out_dir: Path | None, render: bool = True, progress: bool = False
 ) -> dict[str, RunResult]:
-    """Run the four methods of Table 1 on ``cfg`` and write the comparison to ``out_dir``.
+    """Run the methods of Table 1 (and the NMPC) on ``cfg``; write the comparison to
+    ``out_dir``.
 
     The comparison owns ``out_dir`` as a run owns its folder (:func:`atcr_mj.outdir.claim`):
     afterwards it holds this comparison's table, ``compare.json``, report and figures only

@@ -8,6 +8,7 @@ from .control.baselines import PID, SMC
 from .control.controller import Controller
 from .control.eso import ESO
 from .control.funnel import Funnel
+from .control.nmpc import NMPC, Bounds, wheel_bounds
 from .control.observer import NoObserver, Observer
 from .control.ppc import PPC
 from .control.reference import Circle, Lemniscate, Ramped, Reference, WaypointPath
@@ -40,9 +41,30 @@ def make_observer(cfg: ScenarioConfig, h: float | None = None) -> Observer:
     return NoObserver()
 
 
+def plant_bounds(cfg: ScenarioConfig) -> Bounds:
+    """The plant's input limits in ``(v, ω)``, which the NMPC's constraints default to: the
+    kinematic engine's ``limits`` (no rate limit), or on physics the wheel mapper's speed and
+    acceleration limits through the same ``r``, ``b`` and ``χ`` as
+    :func:`atcr_mj.engines.params.build_mapper` (of this config: a batch's simulations
+    share the controller, so ``χ`` is the first one's)."""
+    if cfg.engine == "kinematic":
+        return Bounds(cfg.limits.v_max, cfg.limits.w_max)
+    from .control.mapper import chi_of_mu
+    from .world.robot_spec import read_robot_spec
+
+    spec, mp = read_robot_spec(cfg.robot.spec), cfg.mapper
+    chi = mp.track_factor if mp.track_factor > 0 else float(
+        chi_of_mu(mp.mu, spec.load_calibration(), cfg.trolleys))
+    limit = cfg.robot.wheel_speed_limit if spec.drive == "harness" else spec.max_wheel_speed
+    return wheel_bounds(spec.wheel_radius, spec.track, chi, mp.wheel_speed_max or limit,
+                        mp.wheel_accel_max)
+
+
 def make_controller(cfg: ScenarioConfig, funnel: Funnel) -> Controller:
     if cfg.controller == "ppc":
         return PPC(cfg.ppc, funnel, cfg.h)
     if cfg.controller == "smc":
         return SMC(cfg.smc, cfg.h)
+    if cfg.controller == "nmpc":
+        return NMPC(cfg.nmpc, make_reference(cfg), plant_bounds(cfg), cfg.h)
     return PID(cfg.pid, cfg.h)

@@ -45,7 +45,7 @@ from .sweep import metric, rms_xy, sweep
 from .sweep.grid import axis_values, key_types
 from .trace import atomic_write
 
-PPC_ASMDOB, PPC_ESO = [("ppc", "asmdob")], [("ppc", "eso")]
+PPC_ASMDOB, PPC_ESO, NMPC_ASMDOB = [("ppc", "asmdob")], [("ppc", "eso")], [("nmpc", "asmdob")]
 # name: (methods, grid) — the held-out grids of tools/tune_gains.py
 GRIDS: dict[str, tuple[list[tuple[str, str]], dict[str, list]]] = {
     "ppc": (PPC_ASMDOB, {"ppc.k1": [2, 5, 10], "ppc.k1_theta": [0, 10, 20],
@@ -68,18 +68,23 @@ GRIDS: dict[str, tuple[list[tuple[str, str]], dict[str, list]]] = {
     "physics_pid": ([("pid", "none")], {"pid.kp": [1, 2, 4], "pid.ki": [0.5, 1, 2],
                                         "pid.kp_theta": [2, 4, 8]}),
     "physics_eso": (PPC_ESO, {"eso.omega_o": [2, 5, 10, 20]}),
+    # the NMPC (with the ASMDOB's d̂ held over its horizon): horizon, step and weights
+    "nmpc": (NMPC_ASMDOB, {"nmpc.horizon": [10, 20], "nmpc.dt": [0.05, 0.1],
+                           "nmpc.q_theta": [0.1, 1], "nmpc.r_v": [0.01, 0.1]}),
+    "physics_nmpc": (NMPC_ASMDOB, {"nmpc.horizon": [10, 20], "nmpc.q_theta": [0.1, 1],
+                                   "nmpc.r_v": [0.1, 1]}),
 }
 
 METHODS: list[tuple[str, str]] = [("ppc", "asmdob"), ("ppc", "eso"), ("smc", "none"),
-                                  ("pid", "none")]
+                                  ("pid", "none"), ("nmpc", "asmdob")]
 # kind -> method -> the GRIDS whose points (restricted to that method) are its candidates.
 # Kinematic PPC+ASMDOB: the "ppc" grid chose k1 etc. but its k1_theta axis stops at 20; the
 # default k1_theta = 100 came from the "heading" grid, so both are its candidates.
 METHOD_GRIDS: dict[str, dict[str, list[str]]] = {
     "kinematic": {"ppc+asmdob": ["ppc", "heading"], "ppc+eso": ["eso"], "smc+none": ["smc"],
-                  "pid+none": ["pid"]},
+                  "pid+none": ["pid"], "nmpc+asmdob": ["nmpc"]},
     "physics": {"ppc+asmdob": ["physics"], "ppc+eso": ["physics_eso"], "smc+none": [],
-                "pid+none": ["physics_pid"]},
+                "pid+none": ["physics_pid"], "nmpc+asmdob": ["physics_nmpc"]},
 }
 EFFORT = {"kinematic": (("effort", "u2_integral"),
                         "∫‖u‖² dt = ∫(v² + ω²) dt (mixed units, m²/s + rad²/s)"),

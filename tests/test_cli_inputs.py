@@ -44,7 +44,8 @@ CASES = [
     (["sweep", "tow_circle", "--grid", "floor.mu=0.1:1:30", "--set", "duration=1200"], 2,
      "--grid: estimated wall time ~35"),
     (["verify", "tow_circle", "--samples", "100000000"], 2, "--samples: needs ~"),
-    (["verify", "tow_circle", "--samples", "2000"], 2,
+    (["verify", "tow_circle", "--samples", "2000", "--method",
+      "ppc+asmdob,ppc+eso,pid+none,smc+none"], 2,
      "--samples: estimated wall time ~111 min (8000 runs"),
     # output paths
     ([*TOW, *SHORT, "--out", "/proc/x"], 2, "--out: /proc/x cannot be created or written"),
@@ -195,7 +196,7 @@ def test_todays_normal_commands_need_no_yes():
     _, vrows = plan("tow_circle", None, box, draw(box, base, 128, 0, group_key),
                     list(METHODS), 0, fixed)
     verify = budget.estimate(([r.cfg for r in b] for b in chunks_of(vrows, 0)), len(vrows))
-    for est, runs in ((compare, 4), (sweep, 60), (verify, 512)):
+    for est, runs in ((compare, 5), (sweep, 60), (verify, 512)):
         assert est.runs == runs
         assert est.wall_s < budget.WALL_LIMIT_S / 2 and est.memory_bytes < 2 ** 30
         budget.check(est, "duration")

@@ -146,7 +146,7 @@ def test_compare_into_a_reused_folder_drops_stale_files(rendered, tmp_path):
     (out / "ppc-asmdob" / "notes.txt").write_text("mine too")
     assert main(["compare", "paper_circle", *SHORT, "--no-render", "--out", str(out)]) == 0
     assert names(out) == {"table.md", "table.csv", "compare.json", "notes.txt", "ppc-asmdob",
-                          "ppc-eso", "smc", "pid"}
+                          "ppc-eso", "smc", "pid", "nmpc-asmdob"}
     assert names(out / "ppc-asmdob") == {"metrics.json", "trace.npz", "notes.txt"}
     assert metrics(out / "ppc-asmdob")["engine"] == "kinematic"  # paper_circle's, not tow's
     assert "previous comparison" not in (out / "table.md").read_text()

@@ -114,7 +114,7 @@ def _check_out(out, n_samples, setting):
         assert (out / f).exists(), f
     d = json.loads((out / "claims.json").read_text())
     assert d["setting"] == setting and d["n_samples"] == n_samples
-    assert d["n_runs"] == 4 * n_samples
+    assert d["n_runs"] == 5 * n_samples  # the claims' four methods and NMPC+ASMDOB
     for c in d["claims"]:
         assert 0 <= c["held"] <= c["n"] <= n_samples
         lo, hi = c["wilson95"]

@@ -1,7 +1,7 @@
 """How the default gains were chosen: a small grid per method on the held-out scenario
 ``tune_lemniscate`` (never on ``paper_circle``). Prints the candidates, best first.
 
-    python tools/tune_gains.py ppc|pid|smc|asmdob|eso|heading|physics|... [key=value ...]
+    python tools/tune_gains.py ppc|pid|smc|asmdob|eso|heading|nmpc|physics|... [key=value ...]
 
 Each named set is one sweep (:func:`atcr_mj.sweep.sweep`) of its grid and methods; extra
 ``key=value`` arguments pin an axis (or a gain) for every candidate, ``controller=`` or
@@ -22,7 +22,7 @@ from atcr_mj import sweep as sw
 from atcr_mj.pareto import GRIDS  # name: (methods, grid); shared with `atcr-mj pareto`
 
 SCENARIO = {"physics": "tune_physics", "physics_pid": "tune_physics",
-            "physics_eso": "tune_physics"}
+            "physics_eso": "tune_physics", "physics_nmpc": "tune_physics"}
 
 
 def score(m: dict) -> float:

@@ -31,6 +31,7 @@ from ..control.disturbance import DisturbanceConfig
 from ..control.eso import ESOConfig
 from ..control.funnel import FunnelConfig
 from ..control.mapper import MapperConfig
+from ..control.nmpc import NMPCConfig
 from ..control.ppc import PPCConfig
 from ..errors import ConfigError
 from ..jsonsafe import plain
@@ -41,7 +42,7 @@ from ..world.trolleys import TrolleyConfig
 from .video import VideoConfig
 
 ENGINES = ("kinematic", "mujoco", "batch")
-CONTROLLERS = ("ppc", "smc", "pid")
+CONTROLLERS = ("ppc", "smc", "pid", "nmpc")
 OBSERVERS = ("asmdob", "eso", "none")
 OBSERVER_RATES = ("control", "physics")
 REFERENCES = ("circle", "lemniscate", "waypoints")
@@ -119,7 +120,7 @@ class ScenarioConfig:
     name: str = field(default="custom", metadata={"help": "scenario name"})
     description: str = field(default="", metadata={"help": "one-line description"})
     engine: str = field(default="kinematic", metadata={"help": "kinematic | mujoco | batch"})
-    controller: str = field(default="ppc", metadata={"help": "ppc | smc | pid"})
+    controller: str = field(default="ppc", metadata={"help": "ppc | smc | pid | nmpc"})
     observer: str = field(default="asmdob", metadata={"help": "asmdob | eso | none"})
     observer_rate: str = field(
         default="control",
@@ -143,6 +144,7 @@ class ScenarioConfig:
     ppc: PPCConfig = field(default_factory=PPCConfig)
     smc: SMCConfig = field(default_factory=SMCConfig)
     pid: PIDConfig = field(default_factory=PIDConfig)
+    nmpc: NMPCConfig = field(default_factory=NMPCConfig)
     asmdob: ASMDOBConfig = field(default_factory=ASMDOBConfig)
     eso: ESOConfig = field(default_factory=ESOConfig)
     # physics (``--engine mujoco``)

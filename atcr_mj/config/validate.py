@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..checks import choice, identifier, positive, shown
+from ..control.nmpc import require_casadi
 from ..errors import ConfigError
 from ..world.robot import physics_dt
 from ..world.trolleys import trolley_parts_mass
@@ -34,8 +35,9 @@ from .schema import CONTROLLERS, ENGINES, OBSERVER_RATES, OBSERVERS, ScenarioCon
 # Leaves that may hold these non-finite values (everything else must be a finite number).
 _INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
 _NAN_OK = ("initial.theta",)
-_SECTIONS = ("video", "funnel", "ppc", "asmdob", "eso", "pid", "smc", "reference",
-             "disturbance", "limits", "floor", "robot", "trolley", "mapper", "sensing")
+_SECTIONS = ("video", "funnel", "ppc", "asmdob", "eso", "pid", "smc", "nmpc",
+             "reference", "disturbance", "limits", "floor", "robot", "trolley", "mapper",
+             "sensing")
 
 
 def _flat(v: Any) -> list:
@@ -160,6 +162,8 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
     """Check ranges; raise :class:`ConfigError` naming the field and the allowed values."""
     choice("engine", cfg.engine, ENGINES)
     choice("controller", cfg.controller, CONTROLLERS)
+    if cfg.controller == "nmpc":  # CasADi is the optional extra atcr-mj[nmpc]
+        require_casadi()
     choice("observer", cfg.observer, OBSERVERS)
     choice("observer_rate", cfg.observer_rate, OBSERVER_RATES)
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int) or cfg.seed < 0:

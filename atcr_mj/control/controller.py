@@ -22,7 +22,7 @@ that overshot its goal backs up a little instead of creeping on; deviation from 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -42,6 +42,9 @@ class ControlOutput:
     phi: Array  # (N,) virtual heading φ (continuous)
     phi_dot: Array  # (N,)
     m: Array  # (N, 2) planar velocity command
+    # per-tick values the trace records under their names, (N,) each (the NMPC's solve
+    # time, iterations and fallbacks); none for the backstepping controllers
+    extras: dict[str, Array] = field(default_factory=dict)
 
 
 class Controller(Protocol):

@@ -120,11 +120,18 @@ class Loop:
         self.refs = reference.sample(self.times)
         self.rho = np.array([funnel.rho(t) for t in self.times])
         self.bound = funnel.eps * self.rho
+        # the times of d_true: tick 0, then the m sub-ticks (k + (j + 1)/m) h of period k
+        sub = (np.arange(self.K)[:, None] + np.arange(1, obs_substeps + 1) / obs_substeps) * h
+        self.d_times = sub
+        self._d_times_all = np.concatenate([[0.0], sub.ravel()])
 
     def start(self) -> None:
         """Reset the plant at ``q0``, build and reset the sensing model, reset the observer."""
         n, plant = self.n, self.plant
         plant.reset(self.q0)
+        expect = getattr(plant, "expect_d_true", None)
+        if expect is not None:  # d_true depends on t only (kinematic): evaluated at once
+            expect(self._d_times_all)
         self.sensing = self.make_sensing(plant)
         self.truth = plant.truth()
         self.sensing.reset(self.truth["q"])
@@ -162,12 +169,12 @@ class Loop:
     def record(self, rec: Trace, phi: Array, e_est: Array, u: Array) -> None:
         """Record this tick (after :meth:`apply`) with the controller's heading ``φ``, its
         own error ``e_est`` and its command ``u``."""
-        tk, n, k = self.tick, self.n, self.k
+        tk, k = self.tick, self.k
         q, ref, plant = tk.truth["q"], tk.ref, self.plant
         rec.put(
-            k, t=tk.t, q=q, q_est=tk.q, p_ref=np.broadcast_to(ref.p, (n, 2)),
-            v_ref=np.broadcast_to(ref.v, (n, 2)), phi=phi, e=true_error(q, ref, phi),
-            e_est=e_est, q_est_cov=self.sensing.covariance, u=u, u_applied=self.u_app,
+            k, t=tk.t, q=q, q_est=tk.q, p_ref=ref.p, v_ref=ref.v, phi=phi,
+            e=true_error(q, ref, phi), e_est=e_est, q_est_cov=self.sensing.covariance, u=u,
+            u_applied=self.u_app,
             d_true=plant.d_true(tk.t) if self.d_period is None else self.d_period,
             d_hat=tk.d_hat, rho=self.rho[k], bound=self.bound[k], extras=plant.extras(),
         )
@@ -177,7 +184,7 @@ class Loop:
         """One control period with the applied input held; then tick ``k + 1``."""
         self.truth, self.q, self.d_period = _substeps(
             self.plant, self.sensing, self.observer, self.u_app, self.h, self.m, self.k,
-            self.alive, self.faults, self.length)
+            self.alive, self.faults, self.length, self.d_times[self.k])
         self.k += 1
 
     def trace(self, rec: Trace) -> Trace:
@@ -203,6 +210,8 @@ def closed_loop(loop: Loop, controller: Controller, progress: bool = False) -> T
         out = controller(tick.t, tick.q, tick.ref, tick.d_hat, tick.d_hat_dot)
         loop.apply(out.u)
         loop.record(rec, out.phi, out.e, out.u)
+        if out.extras:  # the controller's own per-tick values (the NMPC's solve stats)
+            rec.put(loop.k, tick.t, out.extras)
         bar.update(1)
         if loop.k == K:
             break
@@ -214,11 +223,11 @@ def closed_loop(loop: Loop, controller: Controller, progress: bool = False) -> T
 
 
 def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, h: float,
-              m: int, k: int, alive: Array, faults: list, length: Array
+              m: int, k: int, alive: Array, faults: list, length: Array, ts: Array
               ) -> tuple[dict[str, Array], Array, Array]:
     """One control period as ``m`` sub-steps (``m = 1``: the period itself), sensing at each
     and the observer at each but the last (``u`` held); returns the truth, the estimate and
-    ``d_true`` of the period.
+    ``d_true`` of the period (sampled at the sub-tick times ``ts`` = ``(k + (j + 1)/m) h``).
 
     The observer's last update of the period happens at the next control tick, as in the
     single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
@@ -227,7 +236,7 @@ def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, 
     d_sum = np.zeros((len(u_app), 3))
     for j in range(m):
         plant.advance(h / m)
-        d_sum += plant.d_true((k + (j + 1) / m) * h)
+        d_sum += plant.d_true(float(ts[j]))
         msgs = plant.fault()
         for i in np.nonzero(alive)[0]:
             if msgs[i] is not None:

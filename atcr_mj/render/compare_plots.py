@@ -74,7 +74,8 @@ def _z(runs: dict, label: str) -> float:
     return 2.0 + (len(runs) - list(runs).index(label)) * 0.01
 
 
-_LINESTYLES = ("-", "--", "-.", ":")
+# one per method of the comparison (the fifth, dash-dot-dot, for NMPC+ASMDOB)
+_LINESTYLES: tuple[Any, ...] = ("-", "--", "-.", ":", (0, (5, 1.5, 1, 1.5, 1, 1.5)))
 _MARKERS = ("", "o", "s", "^", "v", "D", "P", "X", "*")
 
 

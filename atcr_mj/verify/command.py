@@ -31,6 +31,15 @@ from .report import table_md, write_report
 from .runner import base_config, chunks_of, execute, group_key, plan
 
 
+def default_methods() -> list[tuple[str, str]]:
+    """The claims' methods and NMPC+ASMDOB (judged on the same per-method claims; left out
+    without CasADi, the optional extra ``atcr-mj[nmpc]``)."""
+    import importlib.util
+
+    have_casadi = importlib.util.find_spec("casadi") is not None
+    return list(METHODS) + ([("nmpc", "asmdob")] if have_casadi else [])
+
+
 def sample_info(cfg: Any) -> dict:
     """A sample's own numbers for the predicates: the x/y ρ∞ and, kinematic, the sup of each
     injected disturbance channel over the run against ``asmdob.kd`` (the bound the paper's
@@ -60,7 +69,7 @@ def verify(scenario: str, samples: int | None = None, duration: float | None = N
     memory is refused, and, with ``yes=False`` (the CLI without ``--yes``), one estimated
     over the time limit (:mod:`atcr_mj.budget`)."""
     t0 = time.perf_counter()
-    methods = methods or list(METHODS)
+    methods = methods or default_methods()
     probe = base_config(scenario, engine, {})
     setting = "kinematic" if probe.engine == "kinematic" else "physics"
     box = load_box(box_path, setting, probe)
@@ -113,7 +122,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the Sobol scrambling; sample "
                    "i runs with seed S + i (default 0)")
     p.add_argument("--method", help="comma list of CONTROLLER+OBSERVER (default "
-                   "ppc+asmdob,ppc+eso,pid+none,smc+none)")
+                   "ppc+asmdob,ppc+eso,pid+none,smc+none,nmpc+asmdob; the last only with "
+                   "CasADi)")
     p.add_argument("--engine", help="override the scenario's engine")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="fixed override of every run (repeatable; not a box parameter)")
