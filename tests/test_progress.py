@@ -163,9 +163,12 @@ def test_bench_quiet_drops_the_per_repetition_lines():
     from atcr_mj.bench import run_bench
 
     lines: list[str] = []
-    kw = dict(nsim=1, seconds=0.1, repeats=1, render=False, closed_loop_threads=False)
+    kw = dict(nsim=1, seconds=0.1, kinematic_seconds=0.1, repeats=1, render=False,
+              closed_loop_threads=False)
     run_bench(**kw, log=lines.append)
-    assert len(lines) == 6 and lines[0].startswith("rep 1/1 bare_batch")
+    tasks = ["bare_batch", "closed_loop", "naive_loop", "bare_batch_1thread",
+             "single_run_harness", "single_run_bare", "sweep", "kinematic_run"]
+    assert [line.split()[2] for line in lines] == tasks, lines  # one line per measurement
     progress.set_quiet(True)
     lines.clear()
     res = run_bench(**kw, log=lines.append)
