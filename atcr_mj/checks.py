@@ -90,36 +90,28 @@ def cli_int(lo: int, hi: int | None = None) -> Callable[[str], int]:
     """An argparse ``type`` for an integer option in ``[lo, hi]``: a bad value is argparse's
     one-line usage error (exit 2) naming the option, before anything runs."""
     span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-
-    def parse(text: str) -> int:
-        try:
-            if "_" in text:
-                raise ValueError(text)
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer {span}, got {shown(text)}"
-                                             ) from None
-        if value < lo or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"must be an integer {span}, got {value}")
-        return value
-
-    return parse
+    return _cli(int, f"an integer {span}", lambda v: v >= lo and (hi is None or v <= hi))
 
 
 def cli_float(hi: float = math.inf) -> Callable[[str], float]:
     """An argparse ``type`` for a finite number in ``(0, hi]``."""
     span = "> 0" if hi == math.inf else f"in (0, {hi:g}]"
+    return _cli(float, f"a number {span}", lambda v: math.isfinite(v) and 0 < v <= hi)
 
-    def parse(text: str) -> float:
+
+def _cli(convert: Callable[[str], Any], what: str, ok: Callable[[Any], bool]
+         ) -> Callable[[str], Any]:
+    """The parser of :func:`cli_int` / :func:`cli_float`: no ``_`` digit separators."""
+
+    def parse(text: str) -> Any:
         try:
             if "_" in text:
                 raise ValueError(text)
-            value = float(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number {span}, got {shown(text)}"
-                                             ) from None
-        if not (math.isfinite(value) and 0 < value <= hi):
-            raise argparse.ArgumentTypeError(f"must be a number {span}, got {value}")
+            raise argparse.ArgumentTypeError(f"must be {what}, got {shown(text)}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {value}")
         return value
 
     return parse
