@@ -12,9 +12,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q -e '.[dev,ray,nmpc]'
 	touch $(STAMP)
 
-demo: $(STAMP)  # verify: 128 of the box's 256 default samples, ~3 min on 2 cores
+# verify: 128 of the box's 256 default samples with the paper's four methods, ~3 min on 2
+# cores. `atcr-mj verify tow_circle` without --method also runs NMPC+ASMDOB: its solves
+# (2.5 s per 15 s sample against PPC+ASMDOB's 1.0 s, measured) would add ~5 min here.
+DEMO_METHODS := ppc+asmdob,ppc+eso,pid+none,smc+none
+
+demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj compare paper_circle
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj verify tow_circle --samples 128 --out renders/tow_circle/verify-demo
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj verify tow_circle --samples 128 \
+		--method $(DEMO_METHODS) --out renders/tow_circle/verify-demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .

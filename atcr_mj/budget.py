@@ -17,7 +17,9 @@ run one after the other, so
   the Python of the loop once (:data:`KIN_TICK_S`, :data:`PHYS_TICK_S`; ``M`` times with
   ``observer_rate = physics``, whose sensing and observer run at each of the ``M`` plant
   steps), the plant steps (vectorised for the kinematic engine, per simulation for MuJoCo)
-  and the per-simulation work, plus the video's frames and a sweep's row planning.
+  and the per-simulation work, plus the NMPC's solves (:data:`NMPC_SOLVE_S` each: they run
+  one simulation after the other, ``nmpc.rate`` per second), the video's frames and a sweep's
+  row planning.
 
 The constants are *conservative* (slower than measured, so that the estimate is an upper
 bound on an idle machine); they were measured on the 2-core development machine with
@@ -33,15 +35,22 @@ it ignores threads and Ray workers (both only make a command faster).
 
 Limits: a command whose peak (its largest batch plus its rows) needs more than
 :data:`MEMORY_FRACTION` of the physical memory is refused; one whose estimate exceeds
-:data:`WALL_LIMIT_S` needs ``--yes``. Today's normal commands stay well inside (estimate,
-and measured): ``compare paper_circle`` ~1.2 min; ``verify tow_circle --samples 128`` (make
-demo) ~7.9 min (~3 min); the README's 60-run friction sweep ~2.6 min (49 s); ``verify
-tow_circle`` (256 samples) ~16 min; ``verify paper_circle`` ~1 min.
+:data:`WALL_LIMIT_S` needs ``--yes``. Today's normal commands stay inside (estimate,
+and measured): ``compare paper_circle`` (five methods) ~1.5 min (``--no-render`` ~38 s, 17 s);
+``verify tow_circle --samples 128`` with the four paper methods (make demo) ~7.9 min
+(~3 min); the README's 60-run friction sweep ~2.6 min (49 s); ``verify tow_circle`` (256
+samples, five methods with NMPC+ASMDOB) ~27 min, four ~16 min; ``verify paper_circle``
+~2.5 min (four: ~1 min).
+The NMPC's solves: a 40 s ``tow_circle`` run measured median 3.8 ms, mean 4.8 ms, p99 13 ms
+per solve (801 solves, +3.6 s of its 10.1 s wall time over PPC+ASMDOB's 6.5 s), so
+:data:`NMPC_SOLVE_S` = 6 ms; ``verify tow_circle --samples 16 --method nmpc+asmdob`` 2.5 s
+per 15 s sample against 1.0 s for PPC+ASMDOB.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -63,6 +72,7 @@ PHYS_TICK_S = 1.0e-3  # physics: the loop's Python per control tick (bench: 0.99
 PHYS_STEP_S = 0.06e-3  # one 2 ms MuJoCo step of the robot (bench: 32 µs with 3 trolleys)
 PHYS_TROLLEY_STEP_S = 0.01e-3  # per towed trolley and step (0 / 10 trolleys: 0.75 / 1.29 ms)
 PHYS_SIM_S = 0.1e-3  # each simulation's sensing, EKF and mapper per tick
+NMPC_SOLVE_S = 6e-3  # one NMPC solve (IPOPT, N = 20): tow_circle median 3.8, mean 4.8 ms
 FRAME_S = 1 / 30  # one 640x480 video frame (measured 98 frames/s, EGL llvmpipe); x5 shadows
 ROW_PLAN_S = 10e-3  # planning one sweep/verify row: config copy + validation (measured 5 ms)
 
@@ -147,6 +157,17 @@ def frames(cfg: ScenarioConfig) -> float:
     return max(0.0, window) * v.fps + 1
 
 
+def nmpc_solves(cfgs: Sequence[ScenarioConfig]) -> float:
+    """The NMPC solves of a batch: per NMPC simulation one every ``round(1/(rate h))``
+    control ticks (at least every tick), over its duration (0 for the other controllers)."""
+    n = 0.0
+    for c in cfgs:
+        if c.controller == "nmpc":
+            every = max(1, int(round(1.0 / (c.nmpc.rate * c.h))))
+            n += math.floor(round(c.duration / c.h) / every) + 1
+    return n
+
+
 def batch_cost(cfgs: Sequence[ScenarioConfig], render: bool = False) -> tuple[float, float]:
     """``(wall seconds, peak bytes)`` of the configs that run as one closed loop (they share
     ``cfgs[0]``'s engine and time steps, as a batch does). ``render``: one video per run."""
@@ -162,7 +183,7 @@ def batch_cost(cfgs: Sequence[ScenarioConfig], render: bool = False) -> tuple[fl
         tick_s = PHYS_TICK_S * updates + n * (steps * step_s + PHYS_SIM_S)
         floats = PHYS_FLOATS + PHYS_TROLLEY_FLOATS * max(x.trolleys for x in cfgs)
         sim_bytes = PHYS_SIM_BYTES * n
-    wall = ticks * tick_s
+    wall = ticks * tick_s + nmpc_solves(cfgs) * NMPC_SOLVE_S
     if render:
         for x in cfgs:
             v = x.video
@@ -194,7 +215,7 @@ def plan_estimate(rows: float, per_row: ScenarioConfig | None = None) -> Estimat
     """A lower bound for ``rows`` rows before they are planned (expanding a sweep costs
     :data:`ROW_PLAN_S` and :data:`ROW_BYTES` per row): their planning, and, given a
     representative validated config ``per_row``, its runs batched perfectly (each costing
-    only its per-simulation work)."""
+    only its per-simulation work, the NMPC's solves included)."""
     rows = max(0.0, float(rows))
     est = Estimate(runs=int(min(rows, 2 ** 62)), wall_s=rows * ROW_PLAN_S,
                    memory_bytes=rows * ROW_BYTES)
@@ -205,6 +226,7 @@ def plan_estimate(rows: float, per_row: ScenarioConfig | None = None) -> Estimat
         else:
             step_s = PHYS_STEP_S + PHYS_TROLLEY_STEP_S * per_row.trolleys
             est.wall_s += est.ticks * (_steps(per_row) * step_s + PHYS_SIM_S)
+        est.wall_s += rows * nmpc_solves([per_row]) * NMPC_SOLVE_S
     return est
 
 

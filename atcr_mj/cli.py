@@ -34,7 +34,7 @@ EPILOG = """\
 start with:
   atcr-mj list                  the scenarios, their engine and sensing
   atcr-mj run tow_circle        one physics run: metrics.json, trace.npz, figures, video
-  atcr-mj compare paper_circle  the paper's Table 1 (four methods)
+  atcr-mj compare paper_circle  Table 1: the paper's four methods and NMPC
   atcr-mj COMMAND --help        the options of one command
 
 exit codes: 0 ok, 1 funnel violated with --strict, 2 bad input (nothing written),
@@ -75,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
                            metavar="COMMAND")
     sub.add_parser("list", help="list the scenarios")
     _common(sub.add_parser("run", help="run one scenario with one controller/observer"), True)
-    _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID (Table 1)"), False)
+    _common(sub.add_parser("compare", help="PPC+ASMDOB, PPC+ESO, SMC, PID, NMPC+ASMDOB "
+                           "(Table 1)"), False)
     cal = sub.add_parser("calibrate", help="fit the skid-steer effective-track factor chi(mu)")
     cal.add_argument("--out", type=path_arg, default=RENDERS / "calibration",
                      help="output folder of calibration.json and its plot "

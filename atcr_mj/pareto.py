@@ -71,8 +71,8 @@ GRIDS: dict[str, tuple[list[tuple[str, str]], dict[str, list]]] = {
     # the NMPC (with the ASMDOB's d̂ held over its horizon): horizon, step and weights
     "nmpc": (NMPC_ASMDOB, {"nmpc.horizon": [10, 20], "nmpc.dt": [0.05, 0.1],
                            "nmpc.q_theta": [0.1, 1], "nmpc.r_v": [0.01, 0.1]}),
-    "physics_nmpc": (NMPC_ASMDOB, {"nmpc.horizon": [10, 20], "nmpc.q_theta": [0.1, 1],
-                                   "nmpc.r_v": [0.1, 1]}),
+    "physics_nmpc": (NMPC_ASMDOB, {"nmpc.horizon": [10, 20], "nmpc.dt": [0.05, 0.1],
+                                   "nmpc.q_theta": [0.1, 1], "nmpc.r_v": [0.1, 1]}),
 }
 
 METHODS: list[tuple[str, str]] = [("ppc", "asmdob"), ("ppc", "eso"), ("smc", "none"),

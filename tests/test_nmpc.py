@@ -1,8 +1,10 @@
 """The NMPC (``--controller nmpc``, issue 16): bounds, fallbacks, the known disturbance,
-determinism, its metrics and its config. Short kinematic runs (at most 1 s)."""
+determinism, its metrics and its config. Short runs (at most 1 s; kinematic but for the physics
+batch determinism and bounds)."""
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 
@@ -129,6 +131,40 @@ def test_two_runs_give_identical_traces_but_for_the_measured_solve_times():
     assert np.isfinite(iters).sum() == 11 and np.all(iters[np.isfinite(iters)] >= 1)
 
 
+def _tow_nmpc(seed: int, mu: float) -> ScenarioConfig:
+    """tow_circle (physics, realistic sensing: seeded noise) for 1 s under NMPC+ASMDOB."""
+    cfg = scenarios.get("tow_circle")
+    cfg.controller, cfg.duration, cfg.seed, cfg.floor.mu = "nmpc", 1.0, seed, mu
+    return cfg
+
+
+def _same_but_solve_times(a, b) -> None:
+    """Every trace array of ``a`` and ``b`` bit-identical except the measured
+    ``nmpc_solve_s``, which has solves on the same ticks."""
+    assert set(a.data) == set(b.data) and "nmpc_solve_s" in a.data
+    for k in a.data:
+        if k != "nmpc_solve_s":
+            assert np.array_equal(a[k], b[k], equal_nan=True), k
+    assert np.array_equal(np.isfinite(a["nmpc_solve_s"]), np.isfinite(b["nmpc_solve_s"]))
+
+
+def test_physics_batch_is_identical_on_one_and_two_threads_and_to_a_single_run():
+    """The determinism contract of docs/exit-codes.md for NMPC runs: a batch of two on 1 and
+    on 2 threads, and its first row as a single MuJoCo run, differ only in nmpc_solve_s."""
+    from atcr_mj import run as run_mod
+
+    cfgs = [_tow_nmpc(0, 0.8), _tow_nmpc(1, 0.3)]
+    one = run_mod.simulate_many(copy.deepcopy(cfgs), nthread=1)
+    two = run_mod.simulate_many(copy.deepcopy(cfgs), nthread=2)
+    for (ta, _), (tb, _) in zip(one, two, strict=True):
+        _same_but_solve_times(ta, tb)
+        assert np.nansum(ta["nmpc_failed"]) == 0 and np.isfinite(ta["nmpc_iter"]).sum() == 21
+    assert not np.array_equal(one[0][0]["q"], one[1][0]["q"])  # the rows differ
+    single = copy.deepcopy(cfgs[0])
+    single.engine = "mujoco"
+    _same_but_solve_times(run_mod.simulate(single), one[0][0])
+
+
 def test_metrics_and_cli(tmp_path, capsys):
     """`atcr-mj run --controller nmpc` writes the solve statistics; a bad nmpc key exits 2
     with its one-line message and writes nothing."""
@@ -161,3 +197,29 @@ def test_physics_bounds_are_the_wheel_mappers():
     assert (kin.v_max, kin.dv_max, kin.c) == (math.inf, math.inf, 0.0)
     assert Bounds(0.8, 5.0).tightened(NMPCConfig()).v_max == 0.8  # the default 2 m/s
     assert kin.tightened(NMPCConfig()).w_max == 4.0
+
+
+def test_budget_counts_the_solves():
+    """An NMPC run's time estimate is the same run's under PPC plus one NMPC_SOLVE_S per
+    solve: tow_circle (40 s at 100 Hz, 20 Hz solves) 801, paper_circle (10 s at 1 kHz) 201."""
+    from atcr_mj import budget
+
+    for name, solves in (("tow_circle", 801), ("paper_circle", 201)):
+        ppc = scenarios.get(name)
+        nmpc = copy.deepcopy(ppc)
+        nmpc.controller = "nmpc"
+        assert budget.nmpc_solves([nmpc, ppc]) == solves
+        extra = budget.estimate([[nmpc]]).wall_s - budget.estimate([[ppc]]).wall_s
+        assert extra == pytest.approx(solves * budget.NMPC_SOLVE_S)
+        plan = budget.plan_estimate(10, nmpc).wall_s - budget.plan_estimate(10, ppc).wall_s
+        assert plan == pytest.approx(10 * solves * budget.NMPC_SOLVE_S)
+
+
+def test_nmpc_has_a_colour_of_its_own():
+    """compare's fifth row gets a fixed colour, none of the other rows' and not the
+    violation red (before, it fell back to the cycle's tab:brown)."""
+    from atcr_mj.render.plot_common import VIOLATION, method_color
+
+    others = {method_color(m, i) for i, m in enumerate(("PPC+ASMDOB", "PPC+ESO", "SMC", "PID"))}
+    nmpc = method_color("NMPC+ASMDOB", 4)
+    assert nmpc == "darkgoldenrod" and nmpc not in others | {VIOLATION, "tab:brown"}

@@ -73,11 +73,12 @@ IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 @dataclass
 class NMPCConfig:
     horizon: int = field(default=20, metadata={
-        "help": "prediction steps N (chosen on tune_lemniscate, tools/tune_gains.py nmpc; "
-                "re-implementations of Xiao et al. ICRA 2022 use 10)"})
+        "help": "prediction steps N (chosen on tune_lemniscate and tune_physics, "
+                "tools/tune_gains.py nmpc / physics_nmpc; re-implementations of Xiao et al. "
+                "ICRA 2022 use 10)"})
     dt: float = field(default=0.05, metadata={
-        "help": "prediction step delta (s) (chosen on tune_lemniscate; re-implementations "
-                "of Xiao et al. use 0.1)"})
+        "help": "prediction step delta (s) (chosen on tune_lemniscate and tune_physics; "
+                "re-implementations of Xiao et al. use 0.1)"})
     rate: float = field(default=20.0, metadata={
         "help": "solves per second (Hz); the plan is held in between (assumption: 20 Hz, "
                 "a rate an embedded IPOPT keeps)"})

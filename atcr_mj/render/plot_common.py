@@ -37,6 +37,9 @@ METHOD_COLORS = {
     "SMC+ESO": "tab:olive",
     "PID+ASMDOB": "tab:pink",
     "PID+ESO": "tab:gray",
+    # not a tab colour: all ten are taken (red marks funnel violations); dark goldenrod is
+    # apart from tab:blue (teal was too close beside it) and darker than tab:orange
+    "NMPC+ASMDOB": "darkgoldenrod",
 }
 _FALLBACK = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
              "tab:gray", "tab:olive", "tab:cyan")

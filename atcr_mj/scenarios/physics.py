@@ -16,8 +16,8 @@ PHYSICS_GAINS: dict[str, str] = {
     # The 1 kHz kinematic gains of the defaults are too fast for a 100 Hz loop closed through
     # wheel drives, skid, a towed load and realistic sensing (period-2 oscillation of ω; an
     # observer fast enough to amplify the EKF's 10 Hz fix corrections). This set was chosen on
-    # ``tune_physics`` (tools/tune_gains.py physics, physics_pid, physics_eso), never on the
-    # acceptance scenarios.
+    # ``tune_physics`` (tools/tune_gains.py physics, physics_pid, physics_eso, physics_nmpc),
+    # never on the acceptance scenarios.
     "ppc.k1": "1.0",
     "ppc.k1_theta": "4.0",
     "ppc.delta": "0.02",
@@ -32,6 +32,14 @@ PHYSICS_GAINS: dict[str, str] = {
     "pid.kp_theta": "2.0",
     "smc.k": "2.0",
     "smc.delta": "0.02",
+    # NMPC+ASMDOB: `python tools/tune_gains.py physics_nmpc` (16 candidates: horizon 10/20,
+    # dt 0.05/0.1 s, q_theta 0.1/1, r_v 0.1/1) ranks the kinematic defaults first (score
+    # 0.0309 = RMS 10.9 mm + ss 20.0 mm; next horizon 10, r_v 1: 0.0311), pinned here so the
+    # physics set stays what was tuned if the kinematic defaults move
+    "nmpc.horizon": "20",
+    "nmpc.dt": "0.05",
+    "nmpc.q_theta": "0.1",
+    "nmpc.r_v": "0.1",
 }
 
 
