@@ -95,3 +95,102 @@ def test_bench_circle_trace_for_the_render_rate():
     tr = circle_trace(duration=1.0, rate=10.0)
     assert tr["q"].shape == (11, 1, 3) and tr["bound"].shape == (11, 1, 3)
     assert not hasattr(video, "circle_trace") and not hasattr(video, "measure_render_fps")
+
+
+# --- the speed-ups of issue 15 keep every float: blocked forms against the plain formulas
+
+
+def _plain_predict(s, P, v, g, h, var):
+    """The EKF prediction entry by entry (the formulas of atcr_mj.sensing.ekf, unfused)."""
+    import numpy as np
+
+    qv2, ql2, qw2, qb2 = var
+    w = g - s[3]
+    phi = s[2] + (0.5 * h) * w
+    c, sn = np.cos(phi), np.sin(phi)
+    hvc, hvs = h * v * c, h * v * sn
+    s_new = np.stack([s[0] + hvc, s[1] + hvs, s[2] + h * w, s[3]])
+    e03, e13 = (0.5 * h) * hvs, (-0.5 * h) * hvc
+    A = P.copy()
+    A[0] += e03 * P[3] - hvs * P[2]
+    A[1] += hvc * P[2] + e13 * P[3]
+    A[2] -= h * P[3]
+    Pn = A.copy()
+    Pn[:, 0] += e03 * A[:, 3] - hvs * A[:, 2]
+    Pn[:, 1] += hvc * A[:, 2] + e13 * A[:, 3]
+    Pn[:, 2] -= h * A[:, 3]
+    alpha, v2h = 0.25 * qw2 * h * h, h * v * v
+    Pn[0, 0] += h * ql2 + v2h * (qv2 * c * c + alpha * sn * sn)
+    Pn[1, 1] += h * ql2 + v2h * (qv2 * sn * sn + alpha * c * c)
+    qxy = ((qv2 - alpha) * v2h) * (c * sn)
+    Pn[0, 1] += qxy
+    Pn[1, 0] += qxy
+    k = 0.5 * qw2 * h
+    for i, q in ((0, -k * hvs), (1, k * hvc)):
+        Pn[i, 2] += q
+        Pn[2, i] += q
+    Pn[2, 2] += qw2 * h
+    Pn[3, 3] += qb2 * h
+    return s_new, Pn
+
+
+def test_ekf_predict_blocked_equals_the_entrywise_formulas_bit_for_bit():
+    import numpy as np
+
+    from atcr_mj.sensing.ekf import predict
+
+    rng = np.random.default_rng(3)
+    for n in (1, 5):
+        for h in (0.01, 0.002):
+            s = rng.normal(size=(4, n))
+            A = rng.normal(size=(4, 4, n))
+            P = A + A.transpose(1, 0, 2)
+            v, g = rng.normal(size=n), rng.normal(size=n)
+            var = (0.02, 0.003, 0.011, 1e-4)
+            got, want = predict(s, P, v, g, h, var), _plain_predict(s, P, v, g, h, var)
+            assert got[0].tobytes() == want[0].tobytes()
+            assert got[1].tobytes() == want[1].tobytes()
+
+
+def test_kinematic_rk4_in_blocks_equals_stage_by_stage_bit_for_bit():
+    import numpy as np
+
+    from atcr_mj.control.disturbance import Disturbance, DisturbanceConfig
+    from atcr_mj.control.kinematics import unicycle_rhs
+    from atcr_mj.engines.kinematic import KinematicPlant
+
+    cfg = DisturbanceConfig(sines=((0, 0.2, 3.0, 0.1), (2, 0.3, 5.0, 0.0)))
+    dist = Disturbance(cfg, 3, seed=1, duration=1.0)
+    plant = KinematicPlant(dist, 0.00025)
+    q = np.array([[0.1, -0.2, 0.3], [1.0, 2.0, -3.0], [0.0, 0.0, 7.0]])
+    plant.reset(q)
+    rng = np.random.default_rng(0)
+    h, dt, t0 = 0.001, 0.00025, 0.0
+    for _ in range(50):
+        u = plant.apply(rng.normal(size=(3, 2)), t0)
+        plant.advance(h)
+        d = dist.at(t0 + 0.5 * dt * np.arange(9))  # the plant's stage times of this period
+        for j in range(4):  # the textbook RK4 of q̇ = T(θ) u + d_v(t), stage by stage
+            k1 = unicycle_rhs(q, u, d[2 * j])
+            k2 = unicycle_rhs(q + 0.5 * dt * k1, u, d[2 * j + 1])
+            k3 = unicycle_rhs(q + 0.5 * dt * k2, u, d[2 * j + 1])
+            k4 = unicycle_rhs(q + dt * k3, u, d[2 * j + 2])
+            q = q + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t0 = t0 + h
+        assert plant.q.tobytes() == q.tobytes()
+
+
+def test_funnel_prepare_table_equals_the_per_tick_constants_bit_for_bit():
+    import numpy as np
+
+    from atcr_mj.control.funnel import Funnel, FunnelConfig
+
+    cfg = FunnelConfig(rho0=(2.0, 0.7, 3.1), rho_inf=(0.03, 0.011, 0.2), k_rho=(0.37, 1.9, 0.8))
+    times = np.arange(2001) * 0.01
+    grid, plain = Funnel(cfg), Funnel(cfg)
+    rho = grid.prepare(times)
+    assert rho.tobytes() == np.array([plain.rho(t) for t in times]).tobytes()
+    for t in times[::37]:
+        for axes in (slice(0, 2), slice(2, 3)):
+            got, want = grid._consts(t, axes), plain._consts(t, axes)
+            assert [a.tobytes() for a in got] == [a.tobytes() for a in want]

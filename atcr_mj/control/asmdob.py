@@ -111,7 +111,7 @@ class ASMDOB:
             self.z = self.z + h * (T_times_u(self._theta, u_applied) + self.mu)
             self.zeta = self._a0 * self.zeta + (1.0 - self._a0) * self.mu
             self.d_hat = self._a2 * self.d_hat + (1.0 - self._a2) * target
-            s_norm = np.linalg.norm(self.s, axis=1)
+            s_norm = np.sqrt((self.s * self.s).sum(axis=1))  # = np.linalg.norm(axis=1)
             self.beta_hat = self._a3 * self.beta_hat + (1.0 - self._a3) * s_norm / c.lambda3
         sigma = self.z - q
         sigma[:, 2] = wrap_angle(sigma[:, 2])

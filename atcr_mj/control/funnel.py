@@ -109,6 +109,8 @@ class Funnel:
         self.eps = np.asarray(cfg.eps, dtype=float)
         self.r_max = float(cfg.r_max)
         self._consts_cache: tuple[float, dict[tuple, tuple[Array, ...]]] | None = None
+        # the time grid of prepare(): {t: row}, the (T, 6, 3) table of _consts' values
+        self._grid: tuple[dict[float, int], Array] | None = None
 
     def _decay(self, t: float) -> Array:
         """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``).
@@ -133,10 +135,35 @@ class Funnel:
         """The constraint ``ε_i ρ_i(t)``, shape (3,)."""
         return self.eps * self.rho(t)
 
+    def prepare(self, times: Array) -> Array:
+        """Evaluate the transform's time-only constants at all control ``times`` at once and
+        return ``ρ`` there, ``(T, 3)``. A tick at one of these times then looks them up
+        instead of forming them (a dozen numpy calls on 3-vectors per tick); other times
+        are still computed on demand. The table holds the same floats as :meth:`_consts`:
+        the same element-wise expressions, broadcast over the grid (numpy's ``exp`` does
+        not depend on the array's length or layout)."""
+        t = np.maximum(np.asarray(times, dtype=float), 0.0)
+        dec = np.exp(-self.k * t[:, None])
+        drho = self.rho0 - self.rho_inf
+        rho = drho * dec + self.rho_inf
+        rho_dot = -self.k * drho * dec
+        er = self.eps * rho
+        tab = np.stack([rho, rho_dot, self.k**2 * drho * dec, er, er**2, -self.eps * rho_dot],
+                       axis=1)
+        tab.flags.writeable = False
+        self._grid = ({float(x): i for i, x in enumerate(t)}, tab)
+        return rho.copy()
+
     def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
         """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` of ``axes`` at ``t``: they depend on ``t`` only, and a
         control tick asks for them several times (two transforms, the controller's ``ρ̈``),
-        so they are kept for the last ``t`` (the same floats as computing them anew)."""
+        so they come from the table of :meth:`prepare` at its times, and are otherwise kept
+        for the last ``t`` (the same floats as computing them anew)."""
+        grid = self._grid
+        if grid is not None:
+            i = grid[0].get(t)
+            if i is not None:
+                return tuple(grid[1][i, :, axes])
         key = (max(float(t), 0.0), axes.start, axes.stop, axes.step)
         cache = self._consts_cache
         if cache is None or cache[0] != key[0]:

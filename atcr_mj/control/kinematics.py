@@ -34,7 +34,10 @@ def T_of(theta: Array) -> Array:
 def T_times_u(theta: Array, u: Array) -> Array:
     """``T(θ) u`` without forming ``T``: ``[v cos θ, v sin θ, ω]``, shape ``(N, 3)``."""
     v, w = u[..., 0], u[..., 1]
-    return np.stack([v * np.cos(theta), v * np.sin(theta), w], axis=-1)
+    vc = v * np.cos(theta)
+    out = np.empty(vc.shape + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = vc, v * np.sin(theta), w
+    return out  # written column by column: np.stack costs more than the arithmetic per tick
 
 
 def unicycle_rhs(q: Array, u: Array, d: Array) -> Array:

@@ -118,13 +118,17 @@ class WheelMapper:
     def sides(self, u: Array) -> Array:
         """Unlimited ``[ω_l, ω_r]`` wheel speeds (rad/s) for ``u = [v, ω]``."""
         half = 0.5 * self.chi * self.b * u[:, 1]
-        return np.stack([u[:, 0] - half, u[:, 0] + half], axis=1) / self.r
+        out = np.empty((len(u), 2))  # columns written in place (np.stack is slow per tick)
+        out[:, 0], out[:, 1] = u[:, 0] - half, u[:, 0] + half
+        out /= self.r
+        return out
 
     def unicycle(self, sides: Array) -> Array:
         """``(v, ω)`` that wheel speeds ``[ω_l, ω_r]`` mean under the same ICR model."""
         V = sides * self.r
-        return np.stack([0.5 * (V[:, 0] + V[:, 1]), (V[:, 1] - V[:, 0]) / (self.chi * self.b)],
-                        axis=1)
+        out = np.empty((len(V), 2))
+        out[:, 0], out[:, 1] = 0.5 * (V[:, 0] + V[:, 1]), (V[:, 1] - V[:, 0]) / (self.chi * self.b)
+        return out
 
     def __call__(self, u: Array) -> tuple[Array, Array, Array, Array]:
         """Return ``wheel_cmd (N, W)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``
@@ -133,9 +137,10 @@ class WheelMapper:
         dv = self.accel_max * self.h
         # feasible scale interval per side: |s w| <= W and |s w - p| <= dv (both sides at once)
         p = self.prev
+        p_lo, p_hi = p - dv, p + dv
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             nz = np.abs(w) > 1e-12
-            a, c = (p - dv) / w, (p + dv) / w
+            a, c = p_lo / w, p_hi / w
             lo_j = np.where(nz, np.minimum(a, c), np.where(np.abs(p) > dv, np.inf, -np.inf))
             hi_j = np.where(nz, np.minimum(np.maximum(a, c), self.speed_max / np.abs(w)),
                             np.inf)  # a zero command is feasible iff |p| <= dv
@@ -144,9 +149,9 @@ class WheelMapper:
         kept = lo <= hi
         s = np.where(kept, np.clip(hi, 0.0, 1.0), 1.0)
         out = s[:, None] * w
-        # fallback: per-wheel rate limit and speed clip (curvature not preserved)
-        fb = np.clip(np.clip(w, self.prev - dv, self.prev + dv), -self.speed_max, self.speed_max)
-        out = np.where(kept[:, None], out, fb)
+        if not kept.all():  # fallback: per-wheel rate limit and speed clip (curvature lost)
+            fb = np.clip(np.clip(w, p_lo, p_hi), -self.speed_max, self.speed_max)
+            out = np.where(kept[:, None], out, fb)
         self.prev = out
         limited = (s < 1.0 - 1e-12) | ~kept
         wheel = out[:, self.wheel_side]  # the ATCR: [fl, fr, rl, rr] = [l, r, l, r]

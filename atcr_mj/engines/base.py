@@ -118,7 +118,7 @@ class Loop:
         self.n = q0.shape[0]
         self.times = np.arange(self.K + 1) * h
         self.refs = reference.sample(self.times)
-        self.rho = np.array([funnel.rho(t) for t in self.times])
+        self.rho = funnel.prepare(self.times)  # and the controller's per-t funnel constants
         self.bound = funnel.eps * self.rho
         # the times of d_true: tick 0, then the m sub-ticks (k + (j + 1)/m) h of period k
         sub = (np.arange(self.K)[:, None] + np.arange(1, obs_substeps + 1) / obs_substeps) * h
@@ -149,12 +149,15 @@ class Loop:
         """Tick ``k``: the non-finite check, then the observer's update with ``u_{k−1}``;
         ``None`` once no simulation is left."""
         k, q, truth = self.k, self.q, self.truth
-        bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(truth["q"]), axis=1))
-        for i in np.nonzero(bad & self.alive)[0]:
-            self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False
-        if not self.alive.any():
-            return None
-        q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
+        bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
+        if bad.any():  # the common case, all finite, skips the bookkeeping
+            for i in np.nonzero(bad & self.alive)[0]:
+                self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False
+            if not self.alive.any():
+                return None
+            q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
+        else:
+            q = q.copy()  # as np.where would: the tick owns its estimate
         d_hat, d_hat_dot = self.observer.update(q, self.u_app)
         r = self.refs
         ref = RefSample(r.p[k : k + 1], r.v[k : k + 1], r.a[k : k + 1])

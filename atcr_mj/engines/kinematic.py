@@ -8,6 +8,8 @@ RK4 stages. Optional input saturation (``limits.v_max``, ``limits.w_max``) clips
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..control.disturbance import Disturbance
@@ -48,33 +50,41 @@ class KinematicPlant:
     BLOCK = 4096  # stage rows × runs of the RK4 stage disturbances evaluated at once
 
     def advance(self, h: float) -> None:
+        """``h / plant_dt`` RK4 steps of ``q̇ = [v cos θ, v sin θ, ω] + d_v(t)``, ``u`` held.
+
+        The right-hand side's θ row, ``ω + d_θ``, does not depend on the state, so the θ of
+        every stage of every step follows from the stage disturbances alone (each step adds
+        ``dt/6 (k₁ + 2k₂ + 2k₃ + k₄)``, summed in order by ``np.add.accumulate``); the
+        ``cos``/``sin`` of all the stages are then one call each, and the x, y steps are
+        accumulated the same way. Each entry is the same float expression, evaluated in the
+        same order, as stepping stage by stage (``ω · 1 = ω`` exactly), so the result is bit
+        for bit that of the per-stage loop — in a fixed number of numpy calls per period.
+        """
         steps = int(round(h / self.dt))
         dt = h / steps
-        q, d = self.q, self._stage_disturbance(h, steps)
+        q = self.q
+        ds = self._stage_disturbance(h, steps)[_stage_rows(steps)]  # (4, S, N, 3)
         v, w = self.u[:, 0], self.u[:, 1]
-        # kinematics.unicycle_rhs(q, u, d) = [v, v, ω] * [cos θ, sin θ, 1] + d, with
-        # [v, v, ω] formed once per period and only θ carried through the RK4 stages (the
-        # right-hand side depends on θ alone); each entry is the same float expression as
-        # the (N, 3) form, so the result is bit-identical to it
-        vw = np.empty_like(q)
-        vw[:, 0], vw[:, 1], vw[:, 2] = v, v, w
-        cs = np.ones_like(q)
-        c, s = cs[:, 0], cs[:, 1]
         half, sixth = 0.5 * dt, dt / 6.0
-
-        def f(th: Array, dj: Array) -> Array:
-            np.cos(th, out=c)
-            np.sin(th, out=s)
-            return vw * cs + dj
-
-        for j in range(steps):
-            th = q[:, 2]
-            k1 = f(th, d[2 * j])
-            k2 = f(th + half * k1[:, 2], d[2 * j + 1])
-            k3 = f(th + half * k2[:, 2], d[2 * j + 1])
-            k4 = f(th + dt * k3[:, 2], d[2 * j + 2])
-            q = q + sixth * (k1 + 2 * k2 + 2 * k3 + k4)
-        self.q, self.t = q, self.t + h
+        kth = w + ds[..., 2]  # θ rates of the four stages (stages 2 and 3 share d)
+        th = np.empty((steps + 1, len(q)))  # θ at the start of each step, then the end
+        th[0] = q[:, 2]
+        th[1:] = sixth * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3])
+        th = np.add.accumulate(th, axis=0)
+        base = th[:-1]
+        stage_th = np.empty_like(kth)  # θ at which each stage evaluates the right-hand side
+        stage_th[0] = base
+        stage_th[1:] = base + _stage_steps(half, dt) * kth[:3]
+        k = np.empty(kth.shape + (2,))
+        k[..., 0] = v * np.cos(stage_th) + ds[..., 0]
+        k[..., 1] = v * np.sin(stage_th) + ds[..., 1]
+        xy = np.empty((steps + 1, len(q), 2))
+        xy[0] = q[:, :2]
+        xy[1:] = sixth * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+        out = np.empty_like(q)
+        out[:, :2] = np.add.accumulate(xy, axis=0)[-1]
+        out[:, 2] = th[-1]
+        self.q, self.t = out, self.t + h
 
     def _stage_disturbance(self, h: float, steps: int) -> Array:
         """``d_v`` at the ``2·steps + 1`` RK4 stage times of the period from ``self.t``,
@@ -111,5 +121,24 @@ class KinematicPlant:
         return {}
 
     def fault(self) -> list[str | None]:
-        ok = np.all(np.isfinite(self.q), axis=1)
+        ok = np.isfinite(self.q).all(axis=1)
         return [None if f else "non-finite state" for f in ok]
+
+
+@functools.lru_cache(maxsize=8)
+def _stage_rows(steps: int) -> Array:
+    """Rows of the ``2·steps + 1`` stage disturbances each RK4 stage of each step uses,
+    ``(4, steps)``: ``2j``, ``2j + 1`` (twice, the midpoint) and ``2j + 2`` (read-only)."""
+    j2 = 2 * np.arange(steps)
+    out = np.stack([j2, j2 + 1, j2 + 1, j2 + 2])
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _stage_steps(half: float, dt: float) -> Array:
+    """The offsets of RK4 stages 2–4 from the step's θ per unit rate, ``½dt, ½dt, dt``,
+    shaped ``(3, 1, 1)`` (read-only)."""
+    out = np.array([half, half, dt])[:, None, None]
+    out.flags.writeable = False
+    return out

@@ -61,6 +61,8 @@ WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
 
+_WARNING_COLS = np.array(list(WARNINGS))  # the columns of ``warnings`` that end a run
+
 _WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
     int(mujoco.mjtWarning.mjWARN_BADQACC): "dof",
     int(mujoco.mjtWarning.mjWARN_BADQVEL): "dof",
@@ -233,9 +235,10 @@ class PhysicsPlant:
         v_w = self.v_body[:, :1] - self.yaw_rate[:, None] * self.y_w
         slip = (rw - v_w) / np.maximum(np.maximum(np.abs(rw), np.abs(v_w)), 0.05)
         w_app = self.u_app[:, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(np.abs(w_app) > 0.1, self.yaw_rate / w_app, np.nan)
-        sat = self.limited | np.any(np.abs(self.torque) >= 0.99 * self.torque_limit, axis=1)
+        # measured / applied ω where |ω_app| > 0.1 (NaN elsewhere): divides only there
+        ratio = np.divide(self.yaw_rate, w_app, out=np.full(len(w_app), np.nan),
+                          where=np.abs(w_app) > 0.1)
+        sat = self.limited | (np.abs(self.torque) >= 0.99 * self.torque_limit).any(axis=1)
         out = {
             "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd, "slip_long": slip,
             "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio, "torque": self.torque,
@@ -254,10 +257,10 @@ class PhysicsPlant:
     def fault(self) -> list[str | None]:
         """Per-simulation fault message of this tick (``None`` = healthy); dead ones stay."""
         s = self.state
-        finite = np.all(np.isfinite(s["qpos"]), axis=1) & np.all(np.isfinite(s["qvel"]), axis=1)
+        finite = np.isfinite(s["qpos"]).all(axis=1) & np.isfinite(s["qvel"]).all(axis=1)
         grew = s["warnings"] - self._warn0
         zz = s["base_xmat"][:, 8]
-        warned = np.any(grew[:, list(WARNINGS)] > 0, axis=1)
+        warned = (grew[:, _WARNING_COLS] > 0).any(axis=1)
         suspect = self.alive & (~finite | warned | (zz < 0.5) | (s["base_xpos"][:, 2] > 0.5))
         for i in np.nonzero(suspect)[0]:
             if not finite[i]:

@@ -52,18 +52,17 @@ class DataStepper:
                             "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
                             "warnings": x.warning.number.shape,
                             "warning_info": x.warning.lastinfo.shape, "time": ()}
+            # the MjData arrays are live views of its buffers: fetched once, not per tick
+            self._views = [(x.sensordata, x.qpos, x.qvel, x.actuator_force, x.xpos, x.xmat,
+                            x.warning.number, x.warning.lastinfo) for x in d]
         out = {k: np.empty((len(d),) + v) for k, v in self._shapes.items()}  # callers keep them
-        for i, x in enumerate(d):
-            out["sensordata"][i] = x.sensordata
-            out["qpos"][i] = x.qpos
-            out["qvel"][i] = x.qvel
-            out["actuator_force"][i] = x.actuator_force
-            out["base_xpos"][i] = x.xpos[b]
-            out["base_xmat"][i] = x.xmat[b]
-            out["xpos"][i] = x.xpos
-            out["warnings"][i] = x.warning.number
-            out["warning_info"][i] = x.warning.lastinfo
-            out["time"][i] = x.time
+        sens, qpos, qvel, force = out["sensordata"], out["qpos"], out["qvel"], out["actuator_force"]
+        bpos, bmat, xpos = out["base_xpos"], out["base_xmat"], out["xpos"]
+        warn, info, time = out["warnings"], out["warning_info"], out["time"]
+        for i, (x, v) in enumerate(zip(d, self._views, strict=True)):
+            sens[i], qpos[i], qvel[i], force[i] = v[0], v[1], v[2], v[3]
+            bpos[i], bmat[i], xpos[i] = v[4][b], v[5][b], v[4]
+            warn[i], info[i], time[i] = v[6], v[7], x.time
         return out
 
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:

@@ -74,6 +74,8 @@ for fixes that arrive on schedule.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..control.kinematics import wrap_angle
@@ -103,6 +105,17 @@ def inv3(S: Array) -> Array:
     return adj / det
 
 
+@functools.lru_cache(maxsize=16)
+def _predict_consts(h: float, qw2: float, qb2: float) -> tuple[Array, Array, Array]:
+    """The constant ``(2, 1)`` columns of :func:`predict`: ``[½h, −½h]``, ``[−1, 1]`` and
+    ``[σ_ω² h, q_b² h]`` (read-only; built once per filter instead of once per tick)."""
+    out = (np.array([[0.5 * h], [-0.5 * h]]), np.array([[-1.0], [1.0]]),
+           np.array([[qw2 * h], [qb2 * h]]))
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def predict(s: Array, P: Array, v: Array, g: Array, h: float,
             var_rates: tuple[float, float, float, float]) -> tuple[Array, Array]:
     """One prediction step ``(s, P) → (f(s, u), F P Fᵀ + Q)``.
@@ -115,44 +128,49 @@ def predict(s: Array, P: Array, v: Array, g: Array, h: float,
         Q₀₀ = h q_lat² + h v² (q_v² cos²φ + α sin²φ),   Q₀₁ = h v² (q_v² − α) cos φ sin φ,
         Q₁₁ = h q_lat² + h v² (q_v² sin²φ + α cos²φ),   Q₀₂ = ½ σ_ω² h E₀₂,  Q₁₂ = ½ σ_ω² h E₁₂,
         Q₂₂ = σ_ω² h,                                   Q₃₃ = q_b² h.
+
+    Why it is written in blocks: at small ``N`` a tick costs one numpy call per operation,
+    whatever the array size, so the x and y rows (and columns) of ``F`` are applied as one
+    ``(2, …)`` operation each, and ``Q`` is added through strided views of the flattened
+    ``P``. Each entry still sees the same IEEE operations in the same order as the
+    entry-by-entry form (only ``a − b = a + (−b)`` and ``a + b = b + a`` are used), so the
+    result is bit for bit that of the formulas above.
     """
     qv2, ql2, qw2, qb2 = var_rates
+    n = s.shape[1]
     w = g - s[3]
     phi = s[2] + (0.5 * h) * w
-    c, sn = np.cos(phi), np.sin(phi)
+    cs = np.empty((2, n))  # [cos φ, sin φ]
+    np.cos(phi, out=cs[0])
+    np.sin(phi, out=cs[1])
     hv = h * v
-    hvc, hvs = hv * c, hv * sn
-    s_new = np.empty_like(s)
-    s_new[0] = s[0] + hvc
-    s_new[1] = s[1] + hvs
-    s_new[2] = s[2] + h * w
-    s_new[3] = s[3]
-    # F = I + E with E02 = -hvs, E12 = hvc, E03 = h/2 hvs, E13 = -h/2 hvc, E23 = -h
-    e03, e13 = (0.5 * h) * hvs, (-0.5 * h) * hvc
+    hvcs = hv * cs  # [h v cos φ, h v sin φ]
+    s_new = s.copy()
+    s_new[:2] += hvcs
+    s_new[2] += h * w
+    # F = I + E: rows x, y get k3 ⊗ P₃ + k2 ⊗ P₂ with k3 = [E₀₃, E₁₃] = [½h·hvs, −½h·hvc],
+    # k2 = [E₀₂, E₁₂] = [−hvs, hvc]; row θ gets E₂₃ P₃ = −h P₃
+    sc = hvcs[::-1]  # [hvs, hvc]
+    half_pm, minus_plus, q_diag = _predict_consts(h, qw2, qb2)
+    k3 = (sc * half_pm)[:, None]
+    k2 = (sc * minus_plus)[:, None]
     A = P.copy()  # A = F P: row operations
-    A[0] += e03 * P[3] - hvs * P[2]
-    A[1] += hvc * P[2] + e13 * P[3]
+    A[:2] += k3 * P[3] + k2 * P[2]
     A[2] -= h * P[3]
     Pn = A.copy()  # F P Fᵀ = A Fᵀ: the same operations on the columns
-    Pn[:, 0] += e03 * A[:, 3] - hvs * A[:, 2]
-    Pn[:, 1] += hvc * A[:, 2] + e13 * A[:, 3]
+    Pn[:, :2] += k3.transpose(1, 0, 2) * A[:, 3:4] + k2.transpose(1, 0, 2) * A[:, 2:3]
     Pn[:, 2] -= h * A[:, 3]
     alpha = 0.25 * qw2 * h * h
-    v2h = h * v * v
-    cc, ss = c * c, sn * sn
-    Pn[0, 0] += h * ql2 + v2h * (qv2 * cc + alpha * ss)
-    Pn[1, 1] += h * ql2 + v2h * (qv2 * ss + alpha * cc)
-    qxy = ((qv2 - alpha) * v2h) * (c * sn)
-    Pn[0, 1] += qxy
-    Pn[1, 0] += qxy
+    v2h = hv * v
+    sq = cs * cs  # [cos²φ, sin²φ]
+    flat = Pn.reshape(16, n)  # a view: flat[4 i + j] is P[i, j]
+    flat[0:6:5] += h * ql2 + v2h * (qv2 * sq + alpha * sq[::-1])  # Q₀₀, Q₁₁
+    flat[1:5:3] += ((qv2 - alpha) * v2h) * (cs[0] * cs[1])  # Q₀₁ = Q₁₀
     k = 0.5 * qw2 * h
-    qxt, qyt = -k * hvs, k * hvc
-    Pn[0, 2] += qxt
-    Pn[2, 0] += qxt
-    Pn[1, 2] += qyt
-    Pn[2, 1] += qyt
-    Pn[2, 2] += qw2 * h
-    Pn[3, 3] += qb2 * h
+    qt = sc * np.array([[-k], [k]])  # [Q₀₂, Q₁₂]
+    flat[2:7:4] += qt
+    flat[8:10] += qt  # Q₂₀, Q₂₁
+    flat[10::5] += q_diag  # Q₂₂, Q₃₃
     return s_new, Pn
 
 

@@ -41,6 +41,7 @@ looped over once per block, not per tick.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -74,12 +75,18 @@ def side_distances(dcounts: Array, cpr: int, radius: float,
                    left: tuple[bool, ...] | Array = ATCR_LEFT) -> tuple[Array, Array]:
     """``(Δs_l, Δs_r)`` [m] from count increments ``(N, W)``; ``left`` marks the left wheels
     (default: the ATCR's fl, fr, rl, rr). Each side travels the mean of its wheels."""
-    is_left = np.asarray(left, dtype=bool)
     step = 2.0 * math.pi * radius / cpr
     sides = []
-    for cols in (np.flatnonzero(is_left), np.flatnonzero(~is_left)):
-        sides.append((step / len(cols)) * np.sum(dcounts[:, cols], axis=1))
+    for cols in _side_columns(tuple(bool(x) for x in left)):
+        sides.append((step / len(cols)) * dcounts[:, cols].sum(axis=1))
     return sides[0], sides[1]
+
+
+@functools.lru_cache(maxsize=16)
+def _side_columns(left: tuple[bool, ...]) -> tuple[Array, Array]:
+    """The wheel columns of the left and of the right side (kept: asked for every tick)."""
+    is_left = np.asarray(left, dtype=bool)
+    return np.flatnonzero(is_left), np.flatnonzero(~is_left)
 
 
 def fix_tick(j: int, fix_rate_hz: float, h: float) -> int:
