@@ -49,6 +49,8 @@ def test_bench_cli_writes_ratios_timings_and_config(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "closed_loop_over_bare" in text and "sweep_over_bare" in text
     assert "kinematic_realtime" in text and "target >= 20.0" in text
+    if res["nmpc"]["available"]:  # 20 Hz over 0.2 s: the solves at 0, 0.05, ..., 0.2 s
+        assert res["nmpc"]["solves"] == 5 and "nmpc (one run, solves sequential): 5 " in text
 
 
 def test_bench_sweep_path_runs_the_sweep_rows_and_leaves_no_folder(tmp_path, monkeypatch):
@@ -194,3 +196,13 @@ def test_funnel_prepare_table_equals_the_per_tick_constants_bit_for_bit():
         for axes in (slice(0, 2), slice(2, 3)):
             got, want = grid._consts(t, axes), plain._consts(t, axes)
             assert [a.tobytes() for a in got] == [a.tobytes() for a in want]
+
+
+def test_nmpc_share_counts_the_solves_and_their_part_of_the_loop():
+    pytest.importorskip("casadi")
+    from atcr_mj.bench.nmpc import nmpc_share
+
+    n = nmpc_share(1.0)
+    assert n["available"] and n["solves"] == 21  # 20 Hz over 1 s, and the one at t = 0
+    assert 0 < n["solve_s_median"] <= n["solve_s_p99"] <= n["solve_s_max"]
+    assert 0 < n["share_of_loop"] < 1

@@ -52,8 +52,10 @@ frame rate, ``--nthread`` sets the "all threads" count::
 
 The parts: :mod:`~atcr_mj.bench.common` (configs, scenes, clock), :mod:`~atcr_mj.bench.loops`
 (a, b, e), :mod:`~atcr_mj.bench.naive` (c), :mod:`~atcr_mj.bench.rendering` (the frame
-rate), :mod:`~atcr_mj.bench.timing` (:func:`run_bench`) and :mod:`~atcr_mj.bench.args` (the
-command line).
+rate), :mod:`~atcr_mj.bench.timing` (:func:`run_bench`), :mod:`~atcr_mj.bench.sweeps` (the real
+sweep path, the kinematic run), :mod:`~atcr_mj.bench.nmpc` (one NMPC run: per-solve
+median/p99/max and the solves' share of the loop, since they are sequential) and
+:mod:`~atcr_mj.bench.args` (the command line).
 """
 
 from __future__ import annotations

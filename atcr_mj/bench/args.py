@@ -40,6 +40,11 @@ def format_report(res: dict) -> str:
     r = res["render"]
     lines.append(f"  render 640x480: {r['fps']:.1f} frames/s ({r['backend']})" if r["available"]
                  else f"  render: unavailable ({r['reason']})")
+    n = res.get("nmpc", {"available": False, "reason": "not measured"})
+    lines.append(f"  nmpc (one run, solves sequential): {n['solves']} solves, median "
+                 f"{1e3 * n['solve_s_median']:.2f} ms, p99 {1e3 * n['solve_s_p99']:.2f} ms, max "
+                 f"{1e3 * n['solve_s_max']:.2f} ms; {100 * n['share_of_loop']:.1f} % of the "
+                 "loop's wall time" if n["available"] else f"  nmpc: {n['reason']}")
     return "\n".join(lines)
 
 

@@ -20,6 +20,7 @@ from .common import (
 )
 from .loops import bare_batch, bare_mj_step, harness
 from .naive import naive_loop
+from .nmpc import nmpc_share
 from .rendering import render_fps
 from .sweeps import KINEMATIC_SECONDS, kinematic_run, sweep_path
 
@@ -88,9 +89,10 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
               repeats: int = DEFAULTS["repeats"], nthread: int = 0, render: bool = True,
               render_frames: int = 90, closed_loop_threads: bool = True,
               log: Callable[[str], object] | None = None, progress: bool = True,
-              kinematic_seconds: float = KINEMATIC_SECONDS) -> dict:
+              kinematic_seconds: float = KINEMATIC_SECONDS, nmpc: bool = True) -> dict:
     """Run every measurement ``repeats`` times; return ``{"ratios", "timings", "config",
-    "render"}`` (see :mod:`atcr_mj.bench`); the kinematic run simulates
+    "render", "nmpc"}`` (see :mod:`atcr_mj.bench`; ``nmpc``: one NMPC run's solve times and
+    their share of the loop, :mod:`~atcr_mj.bench.nmpc`); the kinematic run simulates
     ``kinematic_seconds``. ``log`` gets one line per measurement (none when
     :func:`atcr_mj.progress.quiet`); ``progress`` shows a bar over the measurements on a
     terminal (:func:`atcr_mj.progress.enabled`)."""
@@ -171,6 +173,7 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         "throughput": {k: steps / med[k] for k in ("bare_batch", "closed_loop", "naive_loop",
                                                     "bare_batch_1thread")},
         "render": rend if render else {"available": False, "reason": "not measured"},
+        "nmpc": nmpc_share(seconds) if nmpc else {"available": False, "reason": "not measured"},
         "config": {"scenario": SCENARIO, "nsim": nsim, "seconds": seconds, "repeats": repeats,
                    "nthread": nthread, "threads_used": n_all, "cpu_count": os.cpu_count(),
                    "cpus_available": cpu_count(), "mujoco": mujoco.__version__,
