@@ -34,7 +34,8 @@ def _cli(args: list[str], cwd: Path, tty: bool, columns: int = 0
     """``atcr-mj ARGS`` in a subprocess; stderr on a pseudo-terminal (``columns`` wide; 0 is
     a fresh pty's size, which reports no width) or a pipe. Returns (code, stdout, stderr)."""
     cmd = [sys.executable, "-m", "atcr_mj.cli", *args]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # redraw on every update: a 1 s run now takes less than tqdm's 0.1 s redraw interval
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TQDM_MININTERVAL": "0"}
     env.pop("COLUMNS", None)
     if not tty:
         r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
