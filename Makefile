@@ -17,8 +17,11 @@ $(STAMP): pyproject.toml
 # (2.5 s per 15 s sample against PPC+ASMDOB's 1.0 s, measured) would add ~5 min here.
 DEMO_METHODS := ppc+asmdob,ppc+eso,pid+none,smc+none
 
+# The demo's verify starts afresh: a verify folder resumes only its own spec, so a folder
+# left by an older version (other methods or box) would be refused with exit 2.
 demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj compare paper_circle
+	rm -rf renders/tow_circle/verify-demo
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/atcr-mj verify tow_circle --samples 128 \
 		--method $(DEMO_METHODS) --out renders/tow_circle/verify-demo
 
