@@ -353,6 +353,11 @@ def add_trolley_chain(
     prev_site, length = hitch_site, cfg.hitch_length
     for k in range(1, n + 1):
         child = load_trolley_spec(cfg)
+        # the robot's <option> governs the scene (MuJoCo keeps the parent's on attach, but
+        # logs an "Attach conflict" into MUJOCO_LOG.TXT when a user robot's differs)
+        o, p = child.option, spec.option
+        o.timestep, o.integrator, o.cone, o.impratio = (p.timestep, p.integrator, p.cone,
+                                                        p.impratio)
         fx = float(child.site("tow_front").pos[0])
         rx = float(child.site("tow_rear").pos[0])
         pl, pr = (np.asarray(child.site(f"bar_{side}").pos, dtype=float) for side in "lr")
