@@ -49,12 +49,11 @@ def plant_bounds(cfg: ScenarioConfig) -> Bounds:
     share the controller, so ``χ`` is the first one's)."""
     if cfg.engine == "kinematic":
         return Bounds(cfg.limits.v_max, cfg.limits.w_max)
-    from .control.mapper import chi_of_mu
+    from .engines.params import track_factor
     from .world.robot_spec import read_robot_spec
 
     spec, mp = read_robot_spec(cfg.robot.spec), cfg.mapper
-    chi = mp.track_factor if mp.track_factor > 0 else float(
-        chi_of_mu(mp.mu, spec.load_calibration(), cfg.trolleys))
+    chi = track_factor(mp, spec.load_calibration(), cfg.trolleys)
     limit = cfg.robot.wheel_speed_limit if spec.drive == "harness" else spec.max_wheel_speed
     return wheel_bounds(spec.wheel_radius, spec.track, chi, mp.wheel_speed_max or limit,
                         mp.wheel_accel_max)

@@ -40,6 +40,7 @@ from typing import Any
 from . import progress as progress_bars
 from . import scenarios
 from .config import leaves
+from .fmt import sig
 from .jsonsafe import plain
 from .sweep import metric, rms_xy, sweep
 from .sweep.grid import axis_values, key_types
@@ -226,10 +227,6 @@ def pareto(scenario: str, out: Path | str, quick: bool = False,
     return data
 
 
-def _g(v: float | None, unit: str = "") -> str:
-    return "—" if v is None else f"{v:.4g}{unit}"
-
-
 def table_md(data: dict) -> str:
     """Per method: its default point, whether it is on the fronts, and its best error at each
     other method's default effort."""
@@ -252,9 +249,10 @@ def table_md(data: dict) -> str:
                 continue
             c = data["matched"][a].get(b)
             cells.append("—" if c is None else
-                         f"{_g(c['error'])} [{_g(c['vs_default_error'])}]")
+                         f"{sig(c['error'], 4)} [{sig(c['vs_default_error'], 4)}]")
         n = len(md["points"])
-        lines.append(f"| {a} | {n - md['failed']}/{n} | {_g(d['error'])} | {_g(d['effort'])} | "
+        lines.append(f"| {a} | {n - md['failed']}/{n} | {sig(d['error'], 4)} | "
+                     f"{sig(d['effort'], 4)} | "
                      f"{'yes' if md['default_on_front'] else 'no'} | "
                      f"{'yes' if md['default_on_global_front'] else 'no'} | "
                      + " | ".join(cells) + " |")

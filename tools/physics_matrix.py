@@ -47,7 +47,7 @@ def _solves(m: dict) -> str:
 
 
 def table_row(name: str, mu: float, n: int, by_method: dict[str, dict]) -> str:
-    """The markdown row of one case from the metrics of its three methods."""
+    """The markdown row of one case from the metrics of its methods (:data:`METHODS`)."""
     ppc, eso, pid, nmpc = (by_method[f"{c}+{o}"] for c, o in METHODS)
     rms_ppc, rms_pid, rms_nmpc = sw.rms_xy(ppc), sw.rms_xy(pid), sw.rms_xy(nmpc)
     yes = {True: "yes", False: "**no**"}

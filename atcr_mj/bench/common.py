@@ -31,12 +31,16 @@ TARGETS = {"closed_loop_over_bare": ("<=", 1.10), "naive_over_closed_loop": (">=
            "sweep_over_bare": ("<=", 1.25), "kinematic_realtime": (">=", 20.0)}
 
 
+def mus(nsim: int) -> Array:
+    """The bench's ``nsim`` floor frictions: spread over ``MU_RANGE`` (one: the scenario's)."""
+    return np.linspace(*MU_RANGE, nsim) if nsim > 1 else np.array([scenarios.get(SCENARIO)
+                                                                  .floor.mu])
+
+
 def configs(nsim: int, seconds: float, engine: str = "batch") -> list[ScenarioConfig]:
     """``nsim`` tow_circle configs of ``seconds`` each, floor μ spread over ``MU_RANGE``."""
-    mus = np.linspace(*MU_RANGE, nsim) if nsim > 1 else np.array([scenarios.get(SCENARIO)
-                                                                 .floor.mu])
     out = []
-    for i, mu in enumerate(mus):
+    for i, mu in enumerate(mus(nsim)):
         c = scenarios.get(SCENARIO)
         c.engine, c.duration, c.seed = engine, float(seconds), i
         c.floor.mu = float(mu)
@@ -78,12 +82,12 @@ def make_mapper(cfg: ScenarioConfig, info):
 
 
 def const_wheels(cfgs, scenes) -> Array:
-    """Constant wheel commands ``(N, 4)`` for ``U_CONST``: the robot drives the circle."""
+    """Constant wheel commands ``(N, W)`` for ``U_CONST``: the robot drives the circle."""
     rows = []
     for c, s in zip(cfgs, scenes, strict=True):
         m = make_mapper(c, s.info)
         w = np.clip(m.sides(np.array([U_CONST])), -m.speed_max, m.speed_max)[0]
-        rows.append([w[0], w[1], w[0], w[1]])
+        rows.append(w[m.wheel_side])  # each wheel its side's speed, as the mapper does
     return np.array(rows)
 
 

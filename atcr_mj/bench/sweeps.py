@@ -18,9 +18,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
-from .common import MU_RANGE, SCENARIO, Clock
+from .common import SCENARIO, Clock, mus
 
 KINEMATIC_SCENARIO = "paper_circle"
 KINEMATIC_SECONDS = 10.0
@@ -33,8 +31,7 @@ def sweep_rows(nsim: int, seconds: float):
     from ..sweep.plan import expand
 
     c = scenarios.get(SCENARIO)
-    mus = np.linspace(*MU_RANGE, nsim) if nsim > 1 else np.array([c.floor.mu])
-    return expand(SCENARIO, {"floor.mu": [float(m) for m in mus]},
+    return expand(SCENARIO, {"floor.mu": [float(m) for m in mus(nsim)]},
                   [(c.controller, c.observer)], fixed={"duration": float(seconds)},
                   engine="batch")
 

@@ -22,7 +22,7 @@ from .loops import bare_batch, bare_mj_step, harness
 from .naive import naive_loop
 from .nmpc import nmpc_share
 from .rendering import render_fps
-from .sweeps import KINEMATIC_SECONDS, kinematic_run, sweep_path
+from .sweeps import KINEMATIC_SCENARIO, KINEMATIC_SECONDS, kinematic_run, sweep_path
 
 
 class _TimingBase(TypedDict):
@@ -178,6 +178,6 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
                    "nthread": nthread, "threads_used": n_all, "cpu_count": os.cpu_count(),
                    "cpus_available": cpu_count(), "mujoco": mujoco.__version__,
                    "floor_mu": list(MU_RANGE), "substeps": nstep, "ticks": ticks(many[0]),
-                   "physics_steps": steps, "kinematic_scenario": "paper_circle",
+                   "physics_steps": steps, "kinematic_scenario": KINEMATIC_SCENARIO,
                    "kinematic_seconds": kinematic_seconds},
     }

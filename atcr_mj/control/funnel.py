@@ -108,7 +108,6 @@ class Funnel:
         self.k = np.asarray(cfg.k_rho, dtype=float)
         self.eps = np.asarray(cfg.eps, dtype=float)
         self.r_max = float(cfg.r_max)
-        self._consts_cache: tuple[float, dict[tuple, tuple[Array, ...]]] | None = None
         # the time grid of prepare(): {t: row}, the (T, 6, 3) table of _consts' values
         self._grid: tuple[dict[float, int], Array] | None = None
 
@@ -157,28 +156,20 @@ class Funnel:
     def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
         """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` of ``axes`` at ``t``: they depend on ``t`` only, and a
         control tick asks for them several times (two transforms, the controller's ``ρ̈``),
-        so they come from the table of :meth:`prepare` at its times, and are otherwise kept
-        for the last ``t`` (the same floats as computing them anew)."""
+        so at the times of :meth:`prepare` (every tick of a run) they come from its table,
+        and elsewhere are formed anew (the same floats)."""
         grid = self._grid
         if grid is not None:
             i = grid[0].get(t)
             if i is not None:
                 return tuple(grid[1][i, :, axes])
-        key = (max(float(t), 0.0), axes.start, axes.stop, axes.step)
-        cache = self._consts_cache
-        if cache is None or cache[0] != key[0]:
-            cache = self._consts_cache = (key[0], {})
-        c = cache[1].get(key)
-        if c is None:
-            rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
-            eps = self.eps[axes]
-            er = eps * rho
-            c = cache[1][key] = (rho, rho_dot, self.rho_ddot(t)[axes], er, er**2,
-                                 -eps * rho_dot)
-        return c
+        rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
+        eps = self.eps[axes]
+        er = eps * rho
+        return rho, rho_dot, self.rho_ddot(t)[axes], er, er**2, -eps * rho_dot
 
     def rho_ddot_of(self, t: float, axes: slice) -> Array:
-        """``ρ̈(t)[axes]`` (cached per ``t`` like the transform's constants)."""
+        """``ρ̈(t)[axes]`` (from :meth:`prepare`'s table like the transform's constants)."""
         return self._consts(t, axes)[2]
 
     def transform(self, e: Array, t: float, axes: slice = slice(None)) -> FunnelState:

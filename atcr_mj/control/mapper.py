@@ -66,6 +66,7 @@ class MapperConfig:
         nonneg(prefix + "wheel_speed_max", self.wheel_speed_max, " rad/s (0 = the robot's limit)")
         friction(prefix + "mu", self.mu)
 
+
 def chi_of_mu(mu: Array | float, calibration: dict | None, trolleys: int = 0) -> Array:
     """``χ(μ)`` from the calibration's polynomial (clipped to its μ range), 1 without one.
 

@@ -85,15 +85,19 @@ class NMPCConfig:
     integrator: str = field(default="euler", metadata={
         "help": "euler | rk4: discretisation of the prediction model (re-implementations: "
                 "forward Euler)"})
-    q_xy: float = field(default=10.0, metadata={"help": "stage weight on x, y error (1/m^2)"})
+    q_xy: float = field(default=10.0, metadata={
+        "help": "stage weight on x, y error (1/m^2) (assumption: not tuned, the scale the "
+                "other weights are relative to)"})
     q_theta: float = field(default=0.1, metadata={
         "help": "stage weight on the heading error 2(1 - cos e_theta) (chosen on "
                 "tune_lemniscate)"})
     r_v: float = field(default=0.1, metadata={
         "help": "weight on the increments of v (chosen on tune_lemniscate)"})
-    r_w: float = field(default=0.01, metadata={"help": "weight on the increments of omega"})
+    r_w: float = field(default=0.01, metadata={
+        "help": "weight on the increments of omega (assumption: not tuned, r_v / 10)"})
     p_scale: float = field(default=5.0, metadata={
-        "help": "terminal weight P = p_scale * Q (no terminal constraint)"})
+        "help": "terminal weight P = p_scale * Q (no terminal constraint; assumption: not "
+                "tuned)"})
     v_max: float = field(default=2.0, metadata={
         "help": "|v| bound (m/s), the tighter of it and the plant's (kinematic: limits.v_max, "
                 "physics: the wheel mapper's r*W); 0 = the plant's alone (assumption: twice "
@@ -242,7 +246,6 @@ class _OCP:
         w = ca.vertcat(ca.vec(X), ca.vec(U))
         p = ca.vertcat(x0, u_prev, d, ca.vec(ref))
         nlp = {"x": w, "p": p, "f": J, "g": ca.vertcat(*g)}
-        self.nlp = nlp
         inf = math.inf
         self.lbx = np.array([-inf] * (3 * (N + 1)) + [-bounds.v_max, -bounds.w_max] * N)
         self.ubx = -self.lbx
@@ -301,20 +304,18 @@ class NMPC:
         self.offsets = cfg.dt * np.arange(cfg.horizon + 1)
 
     def reset(self, q0: Array) -> None:
-        n, N = q0.shape[0], self.cfg.horizon
+        n = q0.shape[0]
         self.u_last = np.zeros((n, 2))  # the command held (rate bounds start from it)
         self.plan_U: list[Array | None] = [None] * n
         self.plan_t = np.zeros(n)
         self.guess: list[Array | None] = [None] * n
         self.phi = q0[:, 2].astype(float).copy()
-        self.solves = np.zeros(n, dtype=int)
         self.failures = np.zeros(n, dtype=int)
-        self._N = N
 
     def _guess(self, i: int, x0: Array, elapsed: float) -> Array:
         """The previous solution shifted by the elapsed prediction steps (its last state and
         input repeated), or ``x0`` and zero input before the first solve."""
-        N = self._N
+        N = self.cfg.horizon
         g = self.guess[i]
         if g is None:
             return np.concatenate([np.tile(x0, N + 1), np.zeros(2 * N)])
@@ -350,7 +351,6 @@ class NMPC:
                 guess = self._guess(i, q[i], t - self.plan_t[i])
                 X, U, ok, it, wall = self.ocp.solve(q[i], self.u_last[i], d_hat[i], refs,
                                                     guess)
-                self.solves[i] += 1
                 solve_s[i], iters[i], failed[i] = wall, it, 0.0 if ok else 1.0
                 if ok:
                     self.plan_U[i], self.plan_t[i] = U, t

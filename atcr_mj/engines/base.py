@@ -148,6 +148,8 @@ class Loop:
     def observe(self) -> Tick | None:
         """Tick ``k``: the non-finite check, then the observer's update with ``u_{k−1}``;
         ``None`` once no simulation is left."""
+        if not self.alive.any():  # every run faulted in the last period
+            return None
         k, q, truth = self.k, self.q, self.truth
         bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
         if bad.any():  # the common case, all finite, skips the bookkeeping
@@ -219,8 +221,6 @@ def closed_loop(loop: Loop, controller: Controller, progress: bool = False) -> T
         if loop.k == K:
             break
         loop.advance()
-        if not loop.alive.any():
-            break
     bar.close()
     return loop.trace(rec)
 

@@ -64,6 +64,14 @@ def check_batchable(params: list[SimParams]) -> None:
             raise ValueError("simulations of one batch must share mapper limits")
 
 
+def track_factor(mapper: MapperConfig, calibration: dict | None, trolleys: int) -> float:
+    """The mapper's ``χ``: ``mapper.track_factor`` if set, else the calibration's at the
+    configured friction ``mapper.mu`` and ``trolleys`` towed."""
+    if mapper.track_factor > 0:
+        return mapper.track_factor
+    return float(chi_of_mu(mapper.mu, calibration, trolleys))
+
+
 def build_mapper(params: list[SimParams], info: Any, calibration: dict | None = None
                  ) -> WheelMapper:
     """The wheel mapper of ``N`` simulations of one scene structure (``info``: SceneInfo),
@@ -75,9 +83,7 @@ def build_mapper(params: list[SimParams], info: Any, calibration: dict | None = 
         from ..world.robot_spec import read_robot_spec
 
         calibration = read_robot_spec(p0.robot.spec).load_calibration()
-    chi = np.array([p.mapper.track_factor if p.mapper.track_factor > 0
-                    else float(chi_of_mu(p.mapper.mu, calibration, p.trolleys))
-                    for p in params])
+    chi = np.array([track_factor(p.mapper, calibration, p.trolleys) for p in params])
     mapper = WheelMapper(info.wheel_radius, info.track, chi,
                          p0.mapper.wheel_speed_max or info.wheel_speed_limit,
                          p0.mapper.wheel_accel_max, p0.h, info.wheel_sides)

@@ -92,7 +92,7 @@ class TrackingTask(control.Task):
 
     def after_step(self, physics) -> None:
         loop = self.loop
-        tick = loop.observe() if loop.alive.any() else None
+        tick = loop.observe()
         if tick is None:
             self.fault = loop.faults[0] or "fault"
             self._reward = self.reward.worst

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..fmt import given
 from ..sweep.grid import fmt
 from ..sweep.record import method_of, metric, rms_xy
 from ..trace import atomic_write
@@ -72,7 +73,7 @@ def empty_reason(name: str, rows: list[dict]) -> str:
             d_max = max(d for d, _ in spans)
             f_min = min(f for _, f in spans)
             return (f"no steady-state window:\nduration < steady_from\n"
-                    f"({_short(d_max)} s < {_short(f_min)} s)")
+                    f"({given(d_max)} s < {given(f_min)} s)")
     return "no value recorded"
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..fmt import sig
 from .plot_common import method_color, method_label, plt, save
 
 OFF_SCALE = 5.0
@@ -43,7 +44,7 @@ def pareto_figure(data: dict, path: Path) -> Path:
         if not d["failed"] and d["error"] <= cap:
             ax.scatter([d["effort"]], [d["error"]], marker="*", s=260, color=col,
                        edgecolors="black", linewidths=0.8, zorder=5,
-                       label=f"{label} default ({d['error']:.3g} m, {d['effort']:.3g})")
+                       label=f"{label} default ({sig(d['error'])} m, {sig(d['effort'])})")
     ax.step([p["effort"] for p in g], [p["error"] for p in g], where="post", color="black",
             ls="--", lw=1.0, label="front over all methods")
     if effs and min(effs) > 0 and max(effs) / min(effs) > 10:
@@ -59,8 +60,8 @@ def pareto_figure(data: dict, path: Path) -> Path:
             x = min(max(p["effort"], lo), hi)
             ax.scatter([x], [top], marker="^", s=120 if p["default"] else 40, facecolors="none",
                        edgecolors=col, linewidths=1.5, clip_on=False, zorder=6)
-            notes.append(f"{label}{' default' if p['default'] else ''}: error {p['error']:.3g} m,"
-                         f" effort {p['effort']:.3g}")
+            notes.append(f"{label}{' default' if p['default'] else ''}: error {sig(p['error'])} m,"
+                         f" effort {sig(p['effort'])}")
         shown = notes[:6] + ([f"... and {len(notes) - 6} more"] if len(notes) > 6 else [])
         ax.text(0.99, 0.02, "off scale (triangles at the top edge):\n" + "\n".join(shown),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=8,

@@ -106,11 +106,13 @@ def inv3(S: Array) -> Array:
 
 
 @functools.lru_cache(maxsize=16)
-def _predict_consts(h: float, qw2: float, qb2: float) -> tuple[Array, Array, Array]:
-    """The constant ``(2, 1)`` columns of :func:`predict`: ``[½h, −½h]``, ``[−1, 1]`` and
-    ``[σ_ω² h, q_b² h]`` (read-only; built once per filter instead of once per tick)."""
+def _predict_consts(h: float, qw2: float, qb2: float) -> tuple[Array, Array, Array, Array]:
+    """The constant ``(2, 1)`` columns of :func:`predict`: ``[½h, −½h]``, ``[−1, 1]``,
+    ``[σ_ω² h, q_b² h]`` and ``[−½σ_ω² h, ½σ_ω² h]`` (read-only; built once per filter
+    instead of once per tick)."""
+    k = 0.5 * qw2 * h
     out = (np.array([[0.5 * h], [-0.5 * h]]), np.array([[-1.0], [1.0]]),
-           np.array([[qw2 * h], [qb2 * h]]))
+           np.array([[qw2 * h], [qb2 * h]]), np.array([[-k], [k]]))
     for a in out:
         a.flags.writeable = False
     return out
@@ -151,7 +153,7 @@ def predict(s: Array, P: Array, v: Array, g: Array, h: float,
     # F = I + E: rows x, y get k3 ⊗ P₃ + k2 ⊗ P₂ with k3 = [E₀₃, E₁₃] = [½h·hvs, −½h·hvc],
     # k2 = [E₀₂, E₁₂] = [−hvs, hvc]; row θ gets E₂₃ P₃ = −h P₃
     sc = hvcs[::-1]  # [hvs, hvc]
-    half_pm, minus_plus, q_diag = _predict_consts(h, qw2, qb2)
+    half_pm, minus_plus, q_diag, q_theta = _predict_consts(h, qw2, qb2)
     k3 = (sc * half_pm)[:, None]
     k2 = (sc * minus_plus)[:, None]
     A = P.copy()  # A = F P: row operations
@@ -166,8 +168,7 @@ def predict(s: Array, P: Array, v: Array, g: Array, h: float,
     flat = Pn.reshape(16, n)  # a view: flat[4 i + j] is P[i, j]
     flat[0:6:5] += h * ql2 + v2h * (qv2 * sq + alpha * sq[::-1])  # Q₀₀, Q₁₁
     flat[1:5:3] += ((qv2 - alpha) * v2h) * (cs[0] * cs[1])  # Q₀₁ = Q₁₀
-    k = 0.5 * qw2 * h
-    qt = sc * np.array([[-k], [k]])  # [Q₀₂, Q₁₂]
+    qt = sc * q_theta  # [Q₀₂, Q₁₂]
     flat[2:7:4] += qt
     flat[8:10] += qt  # Q₂₀, Q₂₁
     flat[10::5] += q_diag  # Q₂₂, Q₃₃

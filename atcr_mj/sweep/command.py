@@ -71,19 +71,21 @@ def runs_now(n_now: int, n_all: int) -> str:
 
 
 def check_budget(args: argparse.Namespace, grid: dict[str, list],
-                 methods: list[tuple[str, str]], fixed: dict, out: Path) -> None:
+                 methods: list[tuple[str, str]], fixed: dict, out: Path) -> tuple[dict, list]:
     """Refuse a sweep too big for memory, or over the time limit without ``--yes``
-    (:mod:`atcr_mj.budget`): from the row count first, then from the planned rows."""
+    (:mod:`atcr_mj.budget`): from the row count first, then from the planned rows; returns
+    the plan (:func:`~atcr_mj.sweep.plan.expand`'s spec and rows) for :func:`sweep`."""
     from .plan import expand, make_chunks
 
     n = len(methods) * max(args.repeats, 0)
     for values in grid.values():
         n *= len(values)
     budget.check_plan(n, "--grid", args.yes)
-    _, rows = expand(args.scenario, grid, methods, args.repeats, args.seed, fixed,
-                     args.engine)
+    spec, rows = expand(args.scenario, grid, methods, args.repeats, args.seed, fixed,
+                        args.engine)
     budget.check_rows(rows, lambda todo: make_chunks(todo, args.chunk), out, "--grid",
                       args.yes, "the grid, --repeats or the duration")
+    return spec, rows
 
 
 def cli(args: argparse.Namespace) -> int:
@@ -93,13 +95,13 @@ def cli(args: argparse.Namespace) -> int:
     methods = parse_methods(args.method, args.controller, args.observer)
     fixed = dict(parse_set(args.set))
     out = args.out or RENDERS / args.scenario / "sweep"
-    check_budget(args, grid, methods, fixed, out)
+    planned = check_budget(args, grid, methods, fixed, out)
     t0 = time.perf_counter()
     ran: list[dict] = []  # the records computed by this call (the others come from the store)
     rows = sweep(args.scenario, grid, methods, repeats=args.repeats, seed=args.seed,
                  fixed=fixed, out=out, backend=args.backend, workers=args.workers,
                  address=args.address, nthread=args.nthread, progress=progress_bars.enabled(),
-                 chunk=args.chunk, engine=args.engine, on_chunk=ran.extend)
+                 chunk=args.chunk, engine=args.engine, on_chunk=ran.extend, planned=planned)
     print((out / "envelope.md").read_text())
     failed = sum(bool(r["failed"]) for r in rows)
     print(f"{args.scenario}: {len(rows)} runs ({failed} failed): {runs_now(len(ran), len(rows))}"

@@ -39,7 +39,8 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
           out: Path | str | None = None, backend: str = "batch", workers: int | None = None,
           address: str | None = None, nthread: int | None = None, progress: bool = False,
           chunk: int = 0, engine: str | None = None,
-          on_chunk: Callable[[list[dict]], None] | None = None) -> list[dict]:
+          on_chunk: Callable[[list[dict]], None] | None = None,
+          planned: tuple[dict, list[Row]] | None = None) -> list[dict]:
     """Run (or resume) a sweep into ``out`` and return all its rows in row order.
 
     ``grid`` maps config keys to values, ``methods`` lists ``(controller, observer)``,
@@ -48,12 +49,14 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     threads, default one per CPU) or ``"ray"`` (``workers`` local CPUs, or the cluster at
     ``address``). ``chunk`` caps the rows of one simulate_many call (0 = a whole batch group;
     Ray: enough chunks for 2 per worker). ``on_chunk`` gets the records of each finished
-    chunk. See :mod:`atcr_mj.sweep` for the resume protocol.
+    chunk. ``planned``: :func:`~atcr_mj.sweep.plan.expand`'s result for these same arguments,
+    if the caller already has it (the CLI's budget check), so the rows are not planned twice.
+    See :mod:`atcr_mj.sweep` for the resume protocol.
     """
     ray_backend.check_backend(backend, workers)
     if chunk < 0:
         raise ConfigError("--chunk", f"must be >= 0, got {chunk}")
-    spec, rows = expand(scenario, grid, methods, repeats, seed, fixed, engine)
+    spec, rows = planned or expand(scenario, grid, methods, repeats, seed, fixed, engine)
     out = Path(out) if out is not None else RENDERS / scenario / "sweep"
     check_out_dir(out)
     if nthread is not None and nthread < 0:

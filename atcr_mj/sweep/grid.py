@@ -23,6 +23,7 @@ import numpy as np
 from .. import budget
 from ..config import ScenarioConfig, apply_override, coerce, ignored_by, leaves, load_json
 from ..errors import ConfigError
+from ..fmt import given
 from ..jsonsafe import plain
 
 # Keys a grid axis or --set may not name, and why: each row sets them itself, or the sweep
@@ -60,10 +61,9 @@ def as_text(v: Any) -> str:
 
 
 def fmt(v: Any) -> str:
-    """A short label of an axis value (tables, figures): ``0.3``, ``1e+10``, ``[1, 2]``."""
-    if isinstance(v, float):
-        return f"{v:g}"
-    return json.dumps(v) if isinstance(v, list) else str(v)
+    """A short label of an axis value (tables, figures): ``0.3``, ``1e+10``, ``[1, 2]``
+    (:func:`atcr_mj.fmt.given`, lists as JSON)."""
+    return json.dumps(v) if isinstance(v, list) else given(v)
 
 
 def axis_values(key: str, tp: Any, values: Iterable[Any]) -> list:
