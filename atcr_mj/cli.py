@@ -143,6 +143,14 @@ def summary_line(cfg: ScenarioConfig, m: dict) -> str:
         est = m["estimation"]
         line += (f" settle={sig(est['settle_s'])} s" if est["settled"]
                  else " settle=never")
+    dk = m.get("docking")
+    if dk is not None:  # a collection cycle: the docking outcome first of all
+        if dk["success"]:
+            a = dk["alignment_error"]
+            line += (f" docking=success in {sig(dk['time_s'])} s ({dk['retries']} retries,"
+                     f" pin {mm(a['pos_m'])}, yaw {sig(a['yaw_rad'])} rad)")
+        else:
+            line += f" docking=failed ({dk['retries']} retries): {dk['reason']}"
     return line
 
 

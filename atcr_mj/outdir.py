@@ -45,7 +45,7 @@ MUJOCO_LOG = "MUJOCO_LOG.TXT"
 """MuJoCo's warning log: in the run's folder (:func:`mujoco_log`), not in the cwd."""
 
 RUN_FIGURES = ("trajectory.png", "errors_funnel.png", "disturbance.png", "inputs.png",
-               "slip.png", "sensing.png", "hitch.png")
+               "slip.png", "sensing.png", "hitch.png", "docking.png", "dock_fit.png")
 """Every figure :func:`atcr_mj.render.run_plots.run_figures` may write."""
 COMPARE_FIGURES = ("fig2_path.png", "fig3_observers.png", "fig4_tracking.png",
                    "fig5_errors.png", "fig6_boxplots.png", "fig7_funnel.png")

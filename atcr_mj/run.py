@@ -115,6 +115,10 @@ def simulate(cfg: ScenarioConfig, progress: bool = False) -> Trace:
     validate(cfg)
     physics = cfg.engine != "kinematic"  # no MUJOCO_LOG.TXT in the cwd: a warning is a fault
     with outdir.mujoco_log(None) if physics else contextlib.nullcontext():
+        if cfg.dock.enabled:  # the collection cycle: legs and a docking supervisor
+            from .collect.cycle import simulate_cycle
+
+            return simulate_cycle(cfg, progress)
         plant = make_plant(cfg)
         trace = loop_on([cfg], plant, progress)
     trace.meta["model_sha256"] = model_hashes(plant)[0]
@@ -180,6 +184,9 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
         validate(c)
         if c.engine == "kinematic":
             raise ConfigError("engine", "batched runs need a physics engine (mujoco, batch)")
+        if c.dock.enabled:
+            raise ConfigError("dock.enabled", "a collection cycle runs one simulation at a "
+                              "time (run.simulate); allowed in simulate_many: false")
     from .engines.params import SimParams
     from .engines.physics import PhysicsPlant
 
@@ -205,6 +212,10 @@ def simulate_many(cfgs: list[ScenarioConfig], nthread: int = 0,
 
 def evaluate(cfg: ScenarioConfig, trace: Trace, wall_time: float) -> dict:
     m = metrics_mod.compute(trace, cfg.steady_from, cfg.settle_tol)
+    if cfg.dock.enabled:  # the collection cycle: docking and per-leg tracking
+        from .collect.metrics import docking
+
+        m.update(docking(trace, cfg.steady_from, cfg.settle_tol))
     feasible = feasible_rho_inf(trace, cfg)
     if feasible is not None:  # the paper's PPC: the tightest ρ∞ its observer error allows
         m["funnel"].update(feasible)

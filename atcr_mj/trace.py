@@ -11,12 +11,14 @@ torques, hitch force) under their own names.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .jsonsafe import plain
 from .outdir import atomic_path
 
 Array = np.ndarray
@@ -25,6 +27,8 @@ AXES = ("x", "y", "theta")
 """Names of the pose and error axes, in the order of every ``(…, 3)`` array."""
 RENDERS = Path("renders")
 """Default root of every output folder (``renders/<scenario>/…``)."""
+META_DOCKING = "meta_docking"
+"""The key of ``trace.npz`` holding a collection cycle's ``meta["docking"]`` as JSON."""
 CORE = ("q", "p_ref", "v_ref", "phi", "e", "u", "u_applied", "d_true", "d_hat", "rho", "bound")
 
 
@@ -109,6 +113,8 @@ class Trace:
         arrays = {k: v[:, 0] for k, v in self.data.items()}
         arrays["q_ref"] = self.q_ref[:, 0]
         arrays["margin"] = self.margin[:, 0]
+        if "docking" in self.meta:  # a collection cycle's attempts in words (JSON text)
+            arrays[META_DOCKING] = np.array(json.dumps(plain(self.meta["docking"])))
         # ignore: numpy's stubs (since savez_compressed got a keyword-only allow_pickle:
         # bool, after 2.1) make mypy match **arrays against it; no key is "allow_pickle",
         # and passing allow_pickle=True would store an array of that name on numpy <= 2.1
@@ -119,8 +125,11 @@ class Trace:
     def load(cls, path: str | Path) -> Trace:
         with np.load(path) as z:
             t = z["t"]
-            data = {k: z[k][:, None] for k in z.files if k not in ("t", "q_ref", "margin")}
-        return cls(t, data, lengths=np.array([len(t)]))
+            data = {k: z[k][:, None] for k in z.files
+                    if k not in ("t", "q_ref", "margin", META_DOCKING)}
+            meta = ({"docking": json.loads(str(z[META_DOCKING]))}
+                    if META_DOCKING in z.files else {})
+        return cls(t, data, lengths=np.array([len(t)]), meta=meta)
 
 
 def check_out_dir(out: str | Path, field: str = "--out") -> None:

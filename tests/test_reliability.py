@@ -16,6 +16,7 @@ from atcr_mj import scenarios
 from atcr_mj.cli import main
 from atcr_mj.control.asmdob import ASMDOB, ASMDOBConfig
 from atcr_mj.control.eso import ESO, ESOConfig
+from atcr_mj.errors import ConfigError
 
 # ----------------------------------------------------------------------------- bad input
 
@@ -121,7 +122,12 @@ def test_every_scenario_validates_on_every_engine():
 
     for name in scenarios.REGISTRY:
         for engine in ("kinematic", "mujoco", "batch"):
-            validate(scenarios.with_engine(scenarios.get(name), engine))  # what --engine does
+            cfg = scenarios.with_engine(scenarios.get(name), engine)  # what --engine does
+            if cfg.dock.enabled and engine != "mujoco":  # the collection cycle: one MjData
+                with pytest.raises(ConfigError, match="engine: the collection cycle"):
+                    validate(cfg)
+                continue
+            validate(cfg)
 
 
 # ----------------------------------------------------------------------------- faults

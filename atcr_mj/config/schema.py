@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..checks import choice, nonneg, positive, rows
+from ..collect.config import DockConfig
 from ..control.asmdob import ASMDOBConfig
 from ..control.baselines import PIDConfig, SMCConfig
 from ..control.disturbance import DisturbanceConfig
@@ -153,6 +154,7 @@ class ScenarioConfig:
     trolley: TrolleyConfig = field(default_factory=TrolleyConfig)
     floor: FloorConfig = field(default_factory=FloorConfig)
     mapper: MapperConfig = field(default_factory=MapperConfig)
+    dock: DockConfig = field(default_factory=DockConfig)
     video: VideoConfig = field(default_factory=VideoConfig)
     # the kinematic default is the paper's perfect state; physics scenarios are realistic
     sensing: SensingConfig = field(default_factory=lambda: SensingConfig(mode="perfect"))
@@ -229,7 +231,7 @@ def help_config(cfg: ScenarioConfig) -> str:
 # mapper, and it needs perfect sensing; the physics engines have no injected disturbance,
 # no kinematic input limits and no RK4 step). A sweep over such a key repeats one run.
 ENGINE_IGNORES: dict[str, tuple[tuple[str, ...], str]] = {
-    "kinematic": (("floor.", "robot.", "trolley.", "trolleys", "mapper.", "sensing."),
+    "kinematic": (("floor.", "robot.", "trolley.", "trolleys", "mapper.", "sensing.", "dock."),
                   "the kinematic engine has no friction, floor, robot body, trolleys, wheel "
                   "mapper or sensing model"),
     "mujoco": (("disturbance.", "limits.", "plant_dt"),

@@ -37,7 +37,7 @@ _INF_OK = ("limits.v_max", "limits.w_max", "video.t_start", "video.t_end")
 _NAN_OK = ("initial.theta",)
 _SECTIONS = ("video", "funnel", "ppc", "asmdob", "eso", "pid", "smc", "nmpc",
              "reference", "disturbance", "limits", "floor", "robot", "trolley", "mapper",
-             "sensing")
+             "sensing", "dock")
 
 
 def _flat(v: Any) -> list:
@@ -56,6 +56,34 @@ def _finite(cfg: ScenarioConfig) -> None:
                 raise ConfigError(key, "must be a finite number, got nan")
             if math.isinf(x) and key not in _INF_OK:
                 raise ConfigError(key, f"must be a finite number, got {x}")
+
+
+def _check_dock(cfg: ScenarioConfig) -> None:
+    """The collection cycle runs one MjData with the docking arm and no towed chain."""
+    if not cfg.dock.enabled:
+        return
+    if cfg.engine != "mujoco":
+        raise ConfigError("engine", f"the collection cycle (dock.enabled) runs on one MjData: "
+                          f"allowed: mujoco, got {cfg.engine}")
+    if not cfg.robot.docking_arm:
+        raise ConfigError("robot.docking_arm", "the collection cycle (dock.enabled) needs "
+                          "the docking arm; allowed: true")
+    if cfg.trolleys:
+        raise ConfigError("trolleys", f"the collection cycle tows the trolley it collects, "
+                          f"not a chain; allowed: 0, got {cfg.trolleys}")
+    if cfg.observer_rate != "control":
+        raise ConfigError("observer_rate", "the collection cycle updates its observer at the "
+                          "control period; allowed: control")
+    if cfg.robot.spec:
+        raise ConfigError("robot.spec", "the collection cycle plans and solves the docking "
+                          "arm on the ATCR's mount; allowed: \"\" (the built-in ATCR)")
+    from ..world.docking_arm import arm_geometry
+
+    lo, hi = arm_geometry().radius  # the pin's reach from the yaw axis: boom + telescope
+    stroke = hi - lo
+    if not 0.0 < cfg.dock.reach_nominal < stroke:
+        raise ConfigError("dock.reach_nominal", f"must lie inside the telescope's stroke: "
+                          f"allowed (0, {stroke:g}) m, got {cfg.dock.reach_nominal:g}")
 
 
 def _check_steps(cfg: ScenarioConfig) -> None:
@@ -181,7 +209,21 @@ def validate(cfg: ScenarioConfig) -> ScenarioConfig:
         raise ConfigError("steady_from", f"must be >= 0 s, got {cfg.steady_from}")
     positive("settle_tol", cfg.settle_tol)
     _check_chain(cfg)
+    _check_dock(cfg)
     _check_window(cfg)
     _check_sensing(cfg)
-    _check_initial(cfg)
+    if cfg.dock.enabled:  # the cycle plans its approach from initial.x/y: check that run
+        from ..collect.cycle import plan_cycle
+
+        try:
+            run_cfg = plan_cycle(cfg)[0]
+        except ValueError as exc:  # a path that cannot be built
+            if "drop-off" in str(exc):
+                raise ConfigError("dock.dropoff", str(exc)) from None
+            raise ConfigError("initial", f"no approach path from ({cfg.initial.x:g}, "
+                              f"{cfg.initial.y:g}) to the parked trolley: {exc}; allowed: a "
+                              "start farther from the trolley's nose") from None
+        _check_initial(run_cfg)
+    else:
+        _check_initial(cfg)
     return cfg

@@ -303,6 +303,10 @@ class NMPC:
         self.ocp = _OCP(cfg, self.bounds)
         self.offsets = cfg.dt * np.arange(cfg.horizon + 1)
 
+    def retarget(self, reference: Reference) -> None:
+        """Preview the horizon on ``reference`` (a new leg, its time from 0) from now on."""
+        self.reference = reference
+
     def reset(self, q0: Array) -> None:
         n = q0.shape[0]
         self.u_last = np.zeros((n, 2))  # the command held (rate bounds start from it)

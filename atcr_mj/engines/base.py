@@ -124,10 +124,26 @@ class Loop:
         sub = (np.arange(self.K)[:, None] + np.arange(1, obs_substeps + 1) / obs_substeps) * h
         self.d_times = sub
         self._d_times_all = np.concatenate([[0.0], sub.ravel()])
+        self.t_leg = 0.0  # start of the current leg (retarget); 0 for a one-leg run
+        self._reference0 = reference  # leg 0: start() returns to it after a multi-leg run
+
+    def retarget(self, reference: Reference, k0: int) -> None:
+        """Start a new leg at tick ``k0`` (a multi-leg run, e.g. the collection cycle): from
+        ``k0`` on the reference is ``reference`` in the leg's own time ``τ = t − t_{k0}`` and
+        the funnel starts again, ``ρ(τ)`` from ``ρ0``. The controller must then be called with
+        ``τ = tick.t − loop.t_leg`` (the funnel's table is prepared on ``τ``)."""
+        tau = self.times[k0:] - self.times[k0]
+        new = reference.sample(tau)
+        self.refs.p[k0:], self.refs.v[k0:], self.refs.a[k0:] = new.p, new.v, new.a
+        self.rho[k0:] = self.funnel.prepare(tau)
+        self.bound[k0:] = self.funnel.eps * self.rho[k0:]
+        self.reference, self.t_leg = reference, float(self.times[k0])
 
     def start(self) -> None:
         """Reset the plant at ``q0``, build and reset the sensing model, reset the observer."""
         n, plant = self.n, self.plant
+        if self.t_leg != 0.0:  # a multi-leg run left its last leg in the tables
+            self.retarget(self._reference0, 0)
         plant.reset(self.q0)
         expect = getattr(plant, "expect_d_true", None)
         if expect is not None:  # d_true depends on t only (kinematic): evaluated at once
@@ -202,24 +218,50 @@ class Loop:
         return trace
 
 
-def closed_loop(loop: Loop, controller: Controller, progress: bool = False) -> Trace:
+class Supervisor(Protocol):
+    """What a multi-leg run adds between the ticks of :func:`closed_loop` (the collection
+    cycle's phase machine, :mod:`atcr_mj.collect.cycle`)."""
+
+    finished: bool  # the run is over before its duration
+
+    def extras(self) -> dict[str, Array]:
+        """Its per-tick values, recorded with tick ``k``."""
+        ...
+
+    def after(self, tick: Tick, k: int) -> None:
+        """Its decisions once tick ``k`` is recorded (a new leg starts at ``k + 1``)."""
+        ...
+
+
+def closed_loop(loop: Loop, controller: Controller, progress: bool = False,
+                supervise: Callable[[Loop], Supervisor] | None = None) -> Trace:
     """Run ``loop`` (see :class:`Loop`) under ``controller`` for its ``K = round(duration /
-    h)`` periods and return the trace (``progress``: a bar on a terminal)."""
+    h)`` periods and return the trace (``progress``: a bar on a terminal).
+
+    ``supervise(loop)``, called once the loop has started, builds a :class:`Supervisor`
+    that records its own extras each tick, acts after each recorded tick and may end the
+    run early. The controller sees the time of the current leg, ``t − loop.t_leg``
+    (``t_leg = 0`` in a one-leg run, where that is ``t`` exactly)."""
     h = loop.h
     K, n = loop.K, loop.n
     loop.start()
     controller.reset(loop.q)
+    sup = supervise(loop) if supervise is not None else None
     rec = Trace.allocate(K + 1, n)
     bar = _progress(K + 1, h, n, progress)
     while (tick := loop.observe()) is not None:
-        out = controller(tick.t, tick.q, tick.ref, tick.d_hat, tick.d_hat_dot)
+        out = controller(tick.t - loop.t_leg, tick.q, tick.ref, tick.d_hat, tick.d_hat_dot)
         loop.apply(out.u)
         loop.record(rec, out.phi, out.e, out.u)
         if out.extras:  # the controller's own per-tick values (the NMPC's solve stats)
             rec.put(loop.k, tick.t, out.extras)
+        if sup is not None:
+            rec.put(loop.k, tick.t, sup.extras())
         bar.update(1)
-        if loop.k == K:
+        if loop.k == K or (sup is not None and sup.finished):
             break
+        if sup is not None:
+            sup.after(tick, loop.k)
         loop.advance()
     bar.close()
     return loop.trace(rec)

@@ -37,11 +37,17 @@ class SimParams:
     trolleys: int
     mapper: MapperConfig
     h: float
+    parked: tuple[float, float, float] | None = None  # a trolley to collect (dock.enabled)
 
     @classmethod
     def of(cls, cfg: Any) -> SimParams:
         """The parameters of a :class:`~atcr_mj.config.ScenarioConfig` (read, not kept)."""
-        return cls(cfg.robot, cfg.trolley, cfg.floor, cfg.trolleys, cfg.mapper, cfg.h)
+        parked = None
+        if cfg.dock.enabled:  # the seeded pose of the trolley the cycle collects
+            from ..collect.plan import parked_tuple
+
+            parked = parked_tuple(cfg.dock, cfg.seed)
+        return cls(cfg.robot, cfg.trolley, cfg.floor, cfg.trolleys, cfg.mapper, cfg.h, parked)
 
 
 def check_batchable(params: list[SimParams]) -> None:

@@ -115,7 +115,8 @@ class PhysicsPlant:
         scenes = []
         for c, pose in zip(self.params, q0, strict=True):
             try:
-                scenes.append(build_scene(c.robot, c.trolley, c.floor, c.trolleys, tuple(pose)))
+                scenes.append(build_scene(c.robot, c.trolley, c.floor, c.trolleys, tuple(pose),
+                                          c.parked))
             except ConfigError:  # already names its key (robot.spec, trolleys, ...)
                 raise
             except ValueError as exc:

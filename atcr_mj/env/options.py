@@ -71,6 +71,9 @@ def scenario_config(scenario: str | ScenarioConfig, overrides: Mapping[str, obje
     if cfg.engine == "kinematic":
         raise ConfigError("engine", f"the environment steps MuJoCo physics, got 'kinematic' "
                           f"({cfg.name}); allowed: mujoco, batch (e.g. engine='mujoco')")
+    if cfg.dock.enabled:
+        raise ConfigError("dock.enabled", f"the environment tracks one path; the collection "
+                          f"cycle of {cfg.name} switches legs and an arm: allowed: false")
     return cfg
 
 

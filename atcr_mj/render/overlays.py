@@ -60,11 +60,12 @@ def subsample(n: int, max_points: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
 
 
-def overlay_text(name: str, t: float, u: np.ndarray, e: np.ndarray,
-                 ratio: float) -> tuple[list[str], list[tuple[int, int, int]]]:
+def overlay_text(name: str, t: float, u: np.ndarray, e: np.ndarray, ratio: float,
+                 phase: str | None = None) -> tuple[list[str], list[tuple[int, int, int]]]:
     """The text lines of one frame and their RGB colours (the funnel line is colour-coded).
 
-    ``u = (v, ω)`` is the commanded input, ``e = (e_x, e_y, e_θ)`` the world-frame error.
+    ``u = (v, ω)`` is the commanded input, ``e = (e_x, e_y, e_θ)`` the world-frame error;
+    ``phase`` (a collection cycle's) is a last, yellow line.
     """
     v, om = (float(a) for a in u[:2])
     ex, ey, eth = (float(a) for a in e[:3])
@@ -79,7 +80,9 @@ def overlay_text(name: str, t: float, u: np.ndarray, e: np.ndarray,
     white = (255, 255, 255)
     red, green, blue, _ = funnel_color(ratio)
     fc = (int(255 * red), int(255 * green), int(255 * blue))
-    return lines, [white, white, white, white, fc]
+    if phase is None:
+        return lines, [white, white, white, white, fc]
+    return [*lines, phase], [white, white, white, white, fc, (255, 220, 60)]
 
 
 class GeomWriter:

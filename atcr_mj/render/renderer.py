@@ -77,13 +77,21 @@ class TraceRenderer:
         self.p_ref, self.e, self.bound, self.u = (
             col("p_ref", 2), col("e", 3), col("bound", 3), col("u", 2))
         self.qpos = col("qpos", 0) if "qpos" in trace.data else None
+        # a collection cycle's phase and attempt, for the text
+        self.phase = (np.column_stack([col("dock_phase", 1), col("dock_attempt", 1)])
+                      if "dock_phase" in trace.data else None)
 
         if scene is None:
             n_tr = int(getattr(cfg, "trolleys", 0) or 0)
             if getattr(cfg, "engine", "kinematic") == "kinematic" or self.qpos is None:
                 n_tr = 0
+            parked = None
+            if getattr(getattr(cfg, "dock", None), "enabled", False):  # a collection cycle
+                from ..collect.plan import parked_tuple
+
+                parked = parked_tuple(cfg.dock, cfg.seed)
             scene = build_scene(getattr(cfg, "robot", None), getattr(cfg, "trolley", None),
-                                getattr(cfg, "floor", None), n_tr)
+                                getattr(cfg, "floor", None), n_tr, parked=parked)
         self.info = scene.info
         self.model = model = copy.copy(scene.model)
         if self.qpos is not None and self.qpos.shape[1] != model.nq:
@@ -201,7 +209,15 @@ class TraceRenderer:
 
     def _text(self, k: int) -> tuple[list[str], list[tuple[int, int, int]]]:
         name = getattr(self.cfg, "name", "")
-        return overlay_text(name, float(self.t[k]), self.u[k], self.e[k], self._ratio(k))
+        phase = None
+        if self.phase is not None and np.all(np.isfinite(self.phase[k])):
+            from ..collect.cycle import PHASES
+
+            phase = f"phase: {PHASES[int(self.phase[k, 0])]}"
+            if self.phase[k, 1] > 0:
+                phase += f" (attempt {int(self.phase[k, 1])})"
+        return overlay_text(name, float(self.t[k]), self.u[k], self.e[k], self._ratio(k),
+                            phase)
 
     def _render_view(self, camera: mujoco.MjvCamera, k: int, overlays: bool,
                      out: np.ndarray) -> None:

@@ -89,20 +89,32 @@ def on_path(cfg: ScenarioConfig) -> ScenarioConfig:
     return cfg
 
 
-def polyline_with_arcs(corners: list[tuple[float, float]], radius: float,
+def polyline_with_arcs(corners: list[tuple[float, float]], radius: float | list[float],
                        step: float = 0.25) -> list[list[float]]:
-    """Dense waypoints along straight segments joined by circular fillets of ``radius``.
+    """Dense waypoints along straight segments joined by circular fillets of ``radius`` (one
+    for every corner, or a list with one per interior corner).
 
     The cubic spline of :class:`~atcr_mj.control.reference.WaypointPath` through these
     points follows the straights and arcs closely (no overshoot at the corners).
     """
     P = np.asarray(corners, dtype=float)
-    pts = [P[0]]
+    radii = ([float(radius)] * (len(P) - 2) if isinstance(radius, (int, float))
+             else [float(r) for r in radius])
+    lengths = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    if np.any(lengths < 1e-9):
+        raise ValueError("consecutive corners must differ")
+    pts, used = [P[0]], 0.0  # used: the part of the incoming segment the last fillet took
     for i in range(1, len(P) - 1):
-        a, b, c = P[i - 1], P[i], P[i + 1]
-        u1, u2 = (b - a) / np.linalg.norm(b - a), (c - b) / np.linalg.norm(c - b)
+        a, b, c, radius = P[i - 1], P[i], P[i + 1], radii[i - 1]
+        u1, u2 = (b - a) / lengths[i - 1], (c - b) / lengths[i]
         turn = np.arctan2(u1[0] * u2[1] - u1[1] * u2[0], u1 @ u2)
         d = radius * np.tan(abs(turn) / 2)
+        if not np.isfinite(d) or used + d > lengths[i - 1] + 1e-9 or d > lengths[i] + 1e-9:
+            raise ValueError(f"corner {i} {b.round(3).tolist()}: a {np.degrees(abs(turn)):.0f}"
+                             f" deg fillet of radius {radius:g} m needs {d:.3g} m of each "
+                             f"segment, which are {lengths[i - 1] - used:.3g} m and "
+                             f"{lengths[i]:.3g} m")
+        used = d
         p_in = b - u1 * d
         pts += list(np.linspace(pts[-1], p_in, max(2, int(np.linalg.norm(p_in - pts[-1]) /
                                                          step)))[1:])

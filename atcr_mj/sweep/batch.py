@@ -28,7 +28,7 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
 
     t0 = time.perf_counter()
     try:
-        if cfgs[0].engine == "kinematic":
+        if cfgs[0].engine == "kinematic" or cfgs[0].dock.enabled:  # one run at a time
             results = []
             for c in cfgs:
                 t = time.perf_counter()

@@ -98,7 +98,8 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
 
 def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
     """Rows grouped by :func:`atcr_mj.run.batch_key` (first-appearance order), split into
-    ``chunk`` rows at most (``0`` = whole groups; kinematic rows default to one per chunk)."""
+    ``chunk`` rows at most (``0`` = whole groups; kinematic and collection-cycle rows, which
+    run one at a time, default to one per chunk)."""
     from ..run import batch_key
 
     groups: dict[str, list[Row]] = {}
@@ -106,6 +107,7 @@ def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
         groups.setdefault(batch_key(r.cfg), []).append(r)
     out = []
     for g in groups.values():
-        size = chunk or (1 if g[0].cfg.engine == "kinematic" else len(g))
+        one = g[0].cfg.engine == "kinematic" or g[0].cfg.dock.enabled
+        size = chunk or (1 if one else len(g))
         out += [g[i:i + size] for i in range(0, len(g), size)]
     return out

@@ -21,19 +21,22 @@ from typing import Any
 
 from ..trace import atomic_write
 from .grid import as_text, fmt
-from .record import CSV_METRICS, metric, rms_xy
+from .record import CSV_METRICS, DOCK_METRICS, metric, rms_xy
 
 
 def csv_text(spec: dict, rows: list[dict]) -> str:
     """``sweep.csv`` of ``rows`` (records in the order given; missing metrics empty)."""
+    from ..collect.envelope import is_cycle
+
     keys = [a["key"] for a in spec["axes"]]
+    cols = CSV_METRICS + (DOCK_METRICS if is_cycle(rows) else ())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["id", "index", *keys, "controller", "observer", "repeat", "seed", "status",
-                "failed", *(c for c, _ in CSV_METRICS), "rms_xy", "fault", "wall_time_s"])
+                "failed", *(c for c, _ in cols), "rms_xy", "fault", "wall_time_s"])
     for r in rows:
         m = r["metrics"]
-        vals = [*(metric(m, p) for _, p in CSV_METRICS), rms_xy(m)]
+        vals = [*(metric(m, p) for _, p in cols), rms_xy(m)]
         w.writerow([r["id"], r["index"], *(as_text(r["params"][k]) for k in keys),
                     r["controller"], r["observer"], r["repeat"], r["seed"], r["status"],
                     r["failed"], *("" if v is None else v for v in vals), r["fault"] or "",
@@ -121,7 +124,16 @@ def write_outputs(out: Path, spec: dict, rows: list[dict], n_total: int,
                                     "complete": len(rows) == n_total, "envelope": env,
                                     "rows": rows})
     md = envelope_md(spec, env, len(rows), n_total)
+    from ..collect.envelope import docking_md, is_cycle
+
+    cycle = is_cycle(rows)
+    if cycle:  # a collection-cycle sweep: its product is the docking success rate
+        md += "\n" + "\n".join(docking_md(spec, rows))
     atomic_write(out / "envelope.md", lambda f: f.write(md.encode()))
+    if figures and cycle:
+        from ..render.docking import envelope_figure
+
+        envelope_figure(spec, rows, out / "docking_envelope.png")
     if figures and spec["axes"]:
         from ..render.heatmaps import heatmap  # here: render.heatmaps imports this package
 

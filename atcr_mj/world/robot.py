@@ -158,6 +158,11 @@ class RobotConfig:
                   "robot.* keys are the harness's drive model: they apply to robots with "
                   "drive = \"harness\" only"},
     )
+    docking_arm: bool = field(
+        default=False,
+        metadata={"help": "mount the docking arm (models/docking_arm.xml: lift, yaw, "
+                  "telescope) at the robot's hitch; the collection scenarios set it"},
+    )
     wheel_friction: float = field(
         default=1.0,
         metadata={

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -62,6 +63,10 @@ class SceneInfo:
     drive: str = "harness"  # robot spec's drive: "harness" (PI integrators) or "velocity"
     wheel_speed_limit: float = float("inf")  # rad/s, the limit the mapper keeps
     robot: str = "atcr.toml"  # the robot spec's identity (resolved TOML path)
+    arm: Any = None  # ArmInfo of the docking arm (robot.docking_arm), else None
+    parked_body_id: int = -1  # frame body of the parked trolley (collection cycle), else -1
+    parked_qpos_adr: int = -1
+    latch_eq_id: int = -1  # the inactive connect latch arm hitch -> parked tow point
 
     @property
     def track(self) -> float:
@@ -112,6 +117,7 @@ def build_scene(
     floor: FloorConfig | None = None,
     n_trolleys: int = 0,
     robot_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    parked: tuple[float, float, float] | None = None,
 ) -> Scene:
     """Compose and compile the scene.
 
@@ -142,6 +148,7 @@ def build_scene(
     chain = add_trolley_chain(spec, trolley, n_trolleys, pose, hitch_x, loaded.hitch_site,
                               hitch_z=hitch_z)
     trolley_bodies, tendon_names = chain.bodies, chain.tendons
+    parked_body = _add_collection(spec, robot, trolley, loaded, parked)
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
     spec.visual.global_.offheight = max(spec.visual.global_.offheight, 720)
     try:
@@ -200,5 +207,45 @@ def build_scene(
         wheel_speed_limit=(robot.wheel_speed_limit if rs.drive == "harness"
                            else rs.max_wheel_speed),
         robot=rs.identity,
+        **_collection_ids(model, robot, parked_body),
     )
     return Scene(spec=spec, model=model, info=info)
+
+
+def _add_collection(spec: mujoco.MjSpec, robot: RobotConfig, trolley: TrolleyConfig,
+                    loaded: Any, parked: tuple[float, float, float] | None) -> str | None:
+    """The docking arm (``robot.docking_arm``) and a parked trolley with its latch (``parked``
+    = the trolley's pose); returns the parked trolley's body name."""
+    if not robot.docking_arm:
+        if parked is not None:
+            raise ConfigError("robot.docking_arm", "a parked trolley to collect needs the "
+                              "docking arm; allowed: true")
+        return None
+    if not loaded.hitch_site:
+        raise ConfigError("robot.docking_arm", f"the robot of {loaded.robot.name} has no hitch "
+                          "site to mount the docking arm at; allowed: false")
+    from atcr_mj.world.docking_arm import attach_arm
+    from atcr_mj.world.parked import add_latch, add_parked_trolley
+
+    attach_arm(spec, loaded.robot.base_body, loaded.hitch_site)
+    if parked is None:
+        return None
+    body = add_parked_trolley(spec, trolley, parked)
+    add_latch(spec)
+    return body
+
+
+def _collection_ids(model: mujoco.MjModel, robot: RobotConfig, parked_body: str | None
+                    ) -> dict[str, Any]:
+    """The :class:`SceneInfo` fields of the docking arm and the parked trolley."""
+    if not robot.docking_arm:
+        return {}
+    from atcr_mj.world.docking_arm import arm_info
+    from atcr_mj.world.parked import LATCH
+
+    out: dict[str, Any] = {"arm": arm_info(model)}
+    if parked_body is not None:
+        b = model.body(parked_body)
+        out.update(parked_body_id=b.id, parked_qpos_adr=int(model.jnt_qposadr[b.jntadr[0]]),
+                   latch_eq_id=model.equality(LATCH).id)
+    return out

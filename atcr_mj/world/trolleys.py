@@ -300,6 +300,14 @@ def trolley_parts_mass() -> float:
     return total
 
 
+def take_options(child: mujoco.MjSpec, spec: mujoco.MjSpec) -> None:
+    """Give ``child`` the ``<option>`` of ``spec`` before attaching it: the robot's governs
+    the scene (MuJoCo keeps the parent's on attach, but logs an "Attach conflict" into
+    MUJOCO_LOG.TXT when a user robot's differs)."""
+    o, p = child.option, spec.option
+    o.timestep, o.integrator, o.cone, o.impratio = p.timestep, p.integrator, p.cone, p.impratio
+
+
 def check_n_trolleys(n: int) -> None:
     """Raise ``ValueError`` unless ``0 <= n <= 10``."""
     if isinstance(n, bool) or int(n) != n or not 0 <= n <= MAX_TROLLEYS:
@@ -353,11 +361,7 @@ def add_trolley_chain(
     prev_site, length = hitch_site, cfg.hitch_length
     for k in range(1, n + 1):
         child = load_trolley_spec(cfg)
-        # the robot's <option> governs the scene (MuJoCo keeps the parent's on attach, but
-        # logs an "Attach conflict" into MUJOCO_LOG.TXT when a user robot's differs)
-        o, p = child.option, spec.option
-        o.timestep, o.integrator, o.cone, o.impratio = (p.timestep, p.integrator, p.cone,
-                                                        p.impratio)
+        take_options(child, spec)
         fx = float(child.site("tow_front").pos[0])
         rx = float(child.site("tow_rear").pos[0])
         pl, pr = (np.asarray(child.site(f"bar_{side}").pos, dtype=float) for side in "lr")

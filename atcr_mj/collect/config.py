@@ -1,0 +1,97 @@
+"""The ``dock.*`` keys of a collection cycle (:mod:`atcr_mj.collect.cycle`).
+
+A parked trolley's pose is drawn per seed inside ``spread`` around ``trolley_pose``; the robot
+knows it only through its perception (``perception_sigma_*``, a fresh draw at every docking
+attempt). Every physical value says its source or "assumption".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..checks import nonneg, positive
+from ..errors import ConfigError
+
+FIRST_TURN = 0.5
+"""Fillet radius of the approach's first corner, away from the trolley (m): with a 0.2 m
+fillet there too, the base left its 5 cm funnel in that corner (e_y 55 mm, short course)."""
+
+
+@dataclass
+class DockConfig:
+    enabled: bool = field(default=False, metadata={
+        "help": "run the collection cycle (approach, dock, latch, tow, release); needs "
+                "engine mujoco and robot.docking_arm = true"})
+    trolley_pose: tuple[float, float, float] = field(default=(3.0, 0.0, 0.0), metadata={
+        "help": "nominal pose [x, y, yaw] of the parked trolley's frame (m, rad); its front "
+                "(tow point) faces +yaw"})
+    spread: tuple[float, float, float] = field(default=(0.3, 0.3, 0.2), metadata={
+        "help": "half-widths [dx, dy, dyaw] of the uniform, seeded spread of the parked pose "
+                "around trolley_pose (m, m, rad; assumption: trolleys left roughly in a bay)"})
+    perception_sigma_xy: float = field(default=0.01, metadata={
+        "help": "std of the perceived trolley position, per axis (m; assumption: a 2-D lidar "
+                "fit of the trolley frame at < 1 m range, 1-2 cm class)"})
+    perception_sigma_yaw: float = field(default=0.01, metadata={
+        "help": "std of the perceived trolley yaw (rad; assumption, same fit)"})
+    reach_nominal: float = field(default=0.35, metadata={
+        "help": "telescope extension the pre-dock pose is planned for (m, of the arm's "
+                "0-0.5 m stroke: +-0.15 m for the funnel's error; the swing-in then clears the "
+                "trolley by 0.074 m, collect/plan.py)"})
+    standoff: float = field(default=0.0, metadata={
+        "help": "extra gap added to the planned pre-dock distance (m; 0 = as planned; a "
+                "large value puts the trolley beyond reach, for failure studies)"})
+    turn_radius: float = field(default=0.25, metadata={
+        "help": "fillet radius of the approach's corners (m): the last one swings the robot "
+                "in front of the trolley, rear first (see collect/plan.py)"})
+    lead: float = field(default=1.5, metadata={
+        "help": "lateral distance of the approach's last straight, across the trolley's "
+                "front (m)"})
+    speed: float = field(default=0.4, metadata={"help": "path speed of the approach and "
+                                                "tow legs (m/s)"})
+    lat_accel: float = field(default=0.1, metadata={
+        "help": "lateral acceleration limit of the legs' speed profiles (m/s^2): 0.16 m/s "
+                "in the last corner; at 0.15 the base left its 5 cm funnel there (x 59-69 mm, "
+                "collect_cycle seed 0)"})
+    settle_s: float = field(default=1.0, metadata={
+        "help": "settling time (s): the base holds the pre-dock pose this long after the "
+                "approach path ends before the first attempt, the retracted arm before a "
+                "retry, and the base the drop-off after the tow path ends before the release"})
+    tol_pos: float = field(default=0.015, metadata={
+        "help": "latch capture radius: hitch pin to tow point distance (m; assumption: a "
+                "funnel-mouthed towing eye captures +-15 mm)"})
+    tol_yaw: float = field(default=0.35, metadata={
+        "help": "latch capture yaw: hitch axis to tow axis (rad; assumption: the eye's "
+                "mouth admits +-20 deg)"})
+    attempt_timeout_s: float = field(default=6.0, metadata={
+        "help": "time allowed for one docking attempt, reach to latch (s)"})
+    retries: int = field(default=2, metadata={
+        "help": "docking retries after a failed attempt (retract, settle, perceive again)"})
+    dropoff: tuple[float, float] = field(default=(7.0, 2.5), metadata={
+        "help": "drop-off point [x, y] the trolley is towed to (m)"})
+    depart: float = field(default=1.0, metadata={
+        "help": "distance the robot drives on after the release (m)"})
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self, prefix: str = "dock.") -> None:
+        for i, ax in enumerate(("dx", "dy", "dyaw")):
+            nonneg(f"{prefix}spread", self.spread[i], f" ({ax})")
+        if self.spread[2] > math.pi / 2:
+            raise ConfigError(prefix + "spread", f"dyaw must be <= pi/2 rad, got "
+                              f"{self.spread[2]}")
+        nonneg(prefix + "perception_sigma_xy", self.perception_sigma_xy, " m")
+        nonneg(prefix + "perception_sigma_yaw", self.perception_sigma_yaw, " rad")
+        nonneg(prefix + "standoff", self.standoff, " m")
+        for key in ("reach_nominal", "turn_radius", "lead", "speed", "lat_accel", "tol_pos",
+                    "tol_yaw", "attempt_timeout_s", "depart"):
+            positive(prefix + key, getattr(self, key))
+        nonneg(prefix + "settle_s", self.settle_s, " s")
+        if isinstance(self.retries, bool) or not 0 <= self.retries <= 10:
+            raise ConfigError(prefix + "retries", f"must be an integer in [0, 10], got "
+                              f"{self.retries}")
+        if self.lead <= FIRST_TURN + self.turn_radius:
+            raise ConfigError(prefix + "lead", f"must exceed turn_radius + {FIRST_TURN:g} m = "
+                              f"{FIRST_TURN + self.turn_radius:g} m (the two fillets), got "
+                              f"{self.lead}")

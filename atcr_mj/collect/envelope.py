@@ -1,0 +1,70 @@
+"""The docking envelope of a sweep: success rates along each axis, and where they hold.
+
+    axes = success_by_axis(spec, records)   # per axis: values, rate, n (others pooled)
+    docking_md(spec, records)               # the lines envelope.md adds for a cycle sweep
+
+A row counts as a success when its metrics say ``docking.success``; a row that failed to run
+counts as a failure. :func:`holds_up_to` is, along an axis whose values grow harder (a
+perception error, a spread), the last value up to which every value's rate is >= ``rate``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..sweep.grid import fmt
+from ..sweep.record import metric
+
+RATE = 0.95
+
+
+def success(rec: dict) -> bool:
+    return bool(metric(rec["metrics"], ("docking", "success")))
+
+
+def is_cycle(rows: list[dict]) -> bool:
+    """Rows of a collection-cycle sweep (their metrics have ``docking``)."""
+    return any(metric(r["metrics"], ("docking",)) is not None for r in rows)
+
+
+def success_by_axis(spec: dict, rows: list[dict]) -> list[dict[str, Any]]:
+    """Per grid axis: its values, the success rate and the row count at each (other axes,
+    repeats and methods pooled); with no axis, one entry over all rows."""
+    axes = spec["axes"] or [{"key": "all rows", "values": [None]}]
+    out = []
+    for a in axes:
+        rates, ns = [], []
+        for v in a["values"]:
+            cell = [r for r in rows if v is None or r["params"].get(a["key"]) == v]
+            ns.append(len(cell))
+            rates.append(sum(map(success, cell)) / len(cell) if cell else 0.0)
+        out.append({"key": a["key"], "values": a["values"], "rate": rates, "n": ns})
+    return out
+
+
+def holds_up_to(axis: dict[str, Any], rate: float = RATE) -> Any:
+    """The last value of ``axis`` (in grid order) up to which every rate is >= ``rate``
+    (``None`` if the first already is not)."""
+    last = None
+    for v, r in zip(axis["values"], axis["rate"], strict=True):
+        if r < rate:
+            break
+        last = v
+    return last
+
+
+def docking_md(spec: dict, rows: list[dict]) -> list[str]:
+    """``envelope.md``'s docking section: the overall rate and each axis's rates."""
+    ok = sum(map(success, rows))
+    lines = ["## Docking", "", f"Docking success: {ok}/{len(rows)} rows "
+             f"({100 * ok / max(len(rows), 1):.1f} %); the target is >= {RATE * 100:.0f} %.",
+             ""]
+    for a in success_by_axis(spec, rows):
+        if a["values"] == [None]:
+            continue
+        cells = ", ".join(f"{fmt(v)}: {100 * r:.0f} % (n={n})"
+                          for v, r, n in zip(a["values"], a["rate"], a["n"], strict=True))
+        lim = holds_up_to(a)
+        lines += [f"- `{a['key']}`: {cells}; >= {RATE * 100:.0f} % up to "
+                  f"{'none' if lim is None else fmt(lim)}"]
+    return lines + [""]
