@@ -41,7 +41,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..config import ScenarioConfig, validate
+from ..config import ScenarioConfig
 from ..control.kinematics import wrap_angle
 from ..control.reference import WaypointPath
 from ..engines.base import Tick
@@ -98,6 +98,8 @@ class Supervisor:
         self.info, self.model = scene.info, scene.model
         self.data = self.plant.stepper.datas[0]
         self.arm = self.info.arm
+        self._qadr, self._dadr = np.asarray(self.arm.qpos_adrs), np.asarray(self.arm.dof_adrs)
+        self._act = np.asarray(self.arm.actuator_ids)
         self.ik = ik.DockIK(self.cfg.h)
         self.stall = (ik.STALL_PROGRESS, ik.STALL_WINDOW_S)  # (m, s): less progress = stalled
         self.home = np.zeros(3)
@@ -124,10 +126,10 @@ class Supervisor:
         return np.array([qp[a], qp[a + 1], float(yaw_of_quat(qp[a + 3:a + 7]))])
 
     def arm_q(self) -> np.ndarray:
-        return self.data.qpos[np.asarray(self.arm.qpos_adrs)].copy()
+        return self.data.qpos[self._qadr]  # fancy indexing: a copy
 
     def arm_qd(self) -> np.ndarray:
-        return self.data.qvel[np.asarray(self.arm.dof_adrs)].copy()
+        return self.data.qvel[self._dadr]
 
     # ------------------------------------------------------------------ phases
     def _attempt(self, t: float) -> None:
@@ -179,7 +181,7 @@ class Supervisor:
                 self.phase, self.finished = "done", True
         elif self.phase == "failed" and t - self.t_phase >= HOLD_END_S:
             self.finished = True
-        self.plant.stepper.set_ctrl([0], np.asarray(self.arm.actuator_ids), self.cmd[None])
+        self.plant.stepper.set_ctrl([0], self._act, self.cmd[None])
 
     def _toward(self, goal: np.ndarray) -> None:
         """Move the arm's setpoints towards ``goal`` at its velocity limits (the servos
@@ -277,15 +279,14 @@ def plan_cycle(cfg: ScenarioConfig) -> tuple[ScenarioConfig, WaypointPath, np.nd
 
 
 def simulate_cycle(cfg: ScenarioConfig, progress: bool = False) -> Trace:
-    """Run the collection cycle of ``cfg`` (``dock.enabled``) and return its trace."""
+    """Run the collection cycle of ``cfg`` (``dock.enabled``, validated: :func:`run.simulate`
+    calls this) and return its trace."""
     from ..engines.base import closed_loop
     from ..engines.params import SimParams
     from ..engines.physics import PhysicsPlant
     from ..run import make_loop, model_hashes
 
-    validate(cfg)
-    run_cfg, path, _ = plan_cycle(cfg)
-    validate(run_cfg)
+    run_cfg, path, _ = plan_cycle(cfg)  # run.simulate validated cfg (this very plan too)
     plant = PhysicsPlant([SimParams.of(run_cfg)], stepper="data")
     loop, controller = make_loop([run_cfg], plant)
     sups: list[Supervisor] = []

@@ -83,6 +83,7 @@ import mink
 import mujoco
 import numpy as np
 
+from atcr_mj.control.kinematics import wrap_angle, yaw_quat
 from atcr_mj.world.docking_arm import (
     Vec,
     arm_geometry,
@@ -90,11 +91,10 @@ from atcr_mj.world.docking_arm import (
     mounted_arm_spec,
     robot_mount,
 )
-from atcr_mj.world.trolleys import TrolleyConfig, load_trolley_spec
+from atcr_mj.world.trolleys import TOW_FRONT, TrolleyConfig, load_trolley_spec
 
 PROXY_BODY = "trolley_proxy"
 TARGET_SITE = "dock_target"
-TOW_SITE = "tow_front"  # the trolley's tow point (trolley.xml)
 STALL_WINDOW_S = 0.5  # s of IK time without STALL_PROGRESS of improvement: stalled
 STALL_PROGRESS = 1e-4  # m
 COLLISION_GAIN = 0.85  # mink's default: share of the remaining clearance one step may close
@@ -124,14 +124,6 @@ class IKResult:
     yaw_err: float
     steps: int
     reason: str | None
-
-
-def _wrap(a: float) -> float:
-    return float(math.remainder(a, 2.0 * math.pi))
-
-
-def _yaw_quat(yaw: float) -> np.ndarray:
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 def _frame_yaw(xmat: np.ndarray) -> float:
@@ -212,9 +204,9 @@ class DockIK:
                            contype=int(trolley.geom_contype[g]),
                            conaffinity=int(trolley.geom_conaffinity[g]),
                            rgba=[0.55, 0.55, 0.6, 0.5])
-        tow = trolley.site(TOW_SITE)
+        tow = trolley.site(TOW_FRONT)
         turn = np.zeros(4)
-        mujoco.mju_mulQuat(turn, tow.quat, _yaw_quat(math.pi))
+        mujoco.mju_mulQuat(turn, tow.quat, np.array(yaw_quat(math.pi)))
         proxy.add_site(name=TARGET_SITE, pos=tow.pos.tolist(), quat=turn.tolist(), size=[0.015])
         self.tow_offset = np.asarray(tow.pos, float).copy()  # tow point in the frame body
         self.frame_z = float(trolley.body_pos[frame][2]) - robot_mount()[1]
@@ -241,7 +233,7 @@ class DockIK:
         d = self.config.data
         mid = self.model.body(PROXY_BODY).mocapid[0]
         d.mocap_pos[mid] = [x, y, self.frame_z + float(z_offset)]
-        d.mocap_quat[mid] = _yaw_quat(yaw)
+        d.mocap_quat[mid] = yaw_quat(yaw)
         self.config.update()
         self.task.set_target(self.config.get_transform_frame_to_world(TARGET_SITE, "site"))
 
@@ -269,7 +261,7 @@ class DockIK:
         d, h = self.config.data, self.arm.hitch_site_id
         p, yaw = self.target()
         return (float(np.linalg.norm(d.site_xpos[h] - p)),
-                _wrap(_frame_yaw(d.site_xmat[h]) - yaw))
+                float(wrap_angle(_frame_yaw(d.site_xmat[h]) - yaw)))
 
     def clearance(self) -> tuple[float, str]:
         """The smallest arm-to-proxy distance (m, negative = penetration) and the pair's

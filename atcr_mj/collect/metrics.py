@@ -74,16 +74,16 @@ def predock(trace: Trace, k: int, bound_xy: np.ndarray) -> dict:
     the true heading against the trolley's axis (which no funnel bounds: PPC's heading
     funnel is on ``θ − φ``, its own virtual heading) and the true tow point in the base
     frame with whether the arm can reach it."""
-    from ..world.docking_arm import reachable_set
+    from ..world.docking_arm import arm_geometry
 
     q, parked = trace["q"][k, 0], trace["parked_pose"][k, 0]
     e = trace["e"][k, 0, :2]
-    tow = plan.relative_pose(q, np.r_[plan.tow_point(parked), 0.0])[:2]
+    tow = plan.tow_point_in_base(q, parked)
     return {"t_s": float(trace.t[k]), "e_xy": e.tolist(), "bound_xy": bound_xy.tolist(),
             "inside": bool(np.all(np.abs(e) < bound_xy)),
             "heading_to_trolley_rad": float(wrap_angle(q[2] - parked[2])),
             "tow_point_base": tow.tolist(),
-            "reachable": bool(reachable_set()["contains"](tow[None])[0])}
+            "reachable": bool(arm_geometry().contains(tow[None])[0])}
 
 
 def docking(trace: Trace, steady_from: float, settle_tol: float) -> dict:

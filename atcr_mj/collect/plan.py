@@ -58,9 +58,10 @@ def tow_point_x() -> float:
     """``x_T``: the tow point (``tow_front``) ahead of the trolley frame's origin (m), read
     from the shipped ``trolley.xml`` without MuJoCo."""
     from ..world.assets import TROLLEY_ASSET, read_text
+    from ..world.trolleys import TOW_FRONT
 
     root = ET.fromstring(read_text(TROLLEY_ASSET))
-    site = next(s for s in root.iter("site") if s.get("name") == "tow_front")
+    site = next(s for s in root.iter("site") if s.get("name") == TOW_FRONT)
     return float(site.get("pos", "0 0 0").split()[0])
 
 
@@ -109,6 +110,11 @@ def tow_point(pose: Array) -> Array:
     return np.array([x, y]) + tow_point_x() * np.array([np.cos(psi), np.sin(psi)])
 
 
+def tow_point_in_base(base: Array, trolley: Array) -> Array:
+    """The tow point (2,) of a trolley frame pose, seen from the base pose ``base``."""
+    return relative_pose(base, np.r_[tow_point(trolley), 0.0])[:2]
+
+
 def predock_pose(trolley: Array, d: float) -> Array:
     """``P = T + d u`` with the trolley's heading (module docstring)."""
     psi = float(trolley[2])
@@ -127,9 +133,8 @@ def to_world(trolley: Array, local: Array) -> Array:
 def approach_waypoints(start: Array, trolley: Array, d: float, dock: DockConfig
                        ) -> list[list[float]]:
     """The approach path from ``start`` (2,) to the pre-dock pose (module docstring)."""
-    psi = float(trolley[2])
-    rel = np.asarray(start, float) - tow_point(trolley)
-    side = 1.0 if -np.sin(psi) * rel[0] + np.cos(psi) * rel[1] >= 0 else -1.0
+    lateral = relative_pose(np.r_[tow_point(trolley), trolley[2]], np.r_[start, 0.0])[1]
+    side = 1.0 if lateral >= 0 else -1.0  # come in from the start's side of the trolley
     kx = d - dock.turn_radius - STRAIGHT_IN
     local = np.array([[kx, side * dock.lead], [kx, 0.0], [d, 0.0]])
     corners = [tuple(start)] + [tuple(p) for p in to_world(trolley, local)]

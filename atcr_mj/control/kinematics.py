@@ -21,6 +21,12 @@ def wrap_angle(a: Array | float) -> Array:
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def yaw_quat(yaw: float) -> list[float]:
+    """The unit quaternion ``[w, x, y, z]`` of a rotation by ``yaw`` about +z (an MjSpec
+    ``quat``, a free joint's ``qpos[3:7]``)."""
+    return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
+
+
 def T_of(theta: Array) -> Array:
     """The input matrix ``T(θ)`` of eq. (1), shape ``(N, 3, 2)``."""
     theta = np.asarray(theta, dtype=float)

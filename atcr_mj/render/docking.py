@@ -59,7 +59,8 @@ def cycle_figure(trace: Any, cfg: Any, path: Path) -> Path:
             ax.plot(t, b[:, 2], "k--", lw=0.6)
             ax.plot(t, -b[:, 2], "k--", lw=0.6)
         ax.set_ylabel(lab)
-        ax.legend(fontsize=7, loc="upper right") if i == 0 else None
+        if i == 0:
+            ax.legend(fontsize=7, loc="upper right")
     for ax in axs:
         _phase_bands(ax, t, phase)
         ax.grid(alpha=0.3)
@@ -120,12 +121,12 @@ def fit_figure(trace: Any, cfg: Any, path: Path) -> Path | None:
 
 def _attempt_points(trace: Any, ks: np.ndarray) -> np.ndarray:
     """The true tow point in the base frame at the first tick of each attempt."""
-    from ..collect.plan import relative_pose, tow_point
+    from ..collect.plan import tow_point_in_base
 
     att = need0(trace, "dock_attempt")
     starts = [int(k) for k in ks if k == ks[0] or att[k] != att[k - 1]]
     q, parked = need0(trace, "q"), need0(trace, "parked_pose")
-    pts = [relative_pose(q[k], np.r_[tow_point(parked[k]), 0.0])[:2] for k in starts]
+    pts = [tow_point_in_base(q[k], parked[k]) for k in starts]
     return np.array(pts).reshape(-1, 2)
 
 

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from ..config.video import VideoConfig
+from ..control.kinematics import yaw_quat
 from ..trace import Trace
 from ..world.floor import floor_friction_at
 from ..world.scene import Scene, build_scene
@@ -31,10 +32,6 @@ from .overlays import (
     subsample,
 )
 from .text import draw_text, text_size
-
-
-def _yaw_quat(theta: float) -> np.ndarray:
-    return np.array([math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)])
 
 
 class TraceRenderer:
@@ -180,7 +177,7 @@ class TraceRenderer:
             a = self.info.base_qpos_adr
             x, y, th = self.q[k]
             d.qpos[a : a + 2] = (x, y)
-            d.qpos[a + 3 : a + 7] = _yaw_quat(float(th))
+            d.qpos[a + 3 : a + 7] = yaw_quat(float(th))
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_camlight(m, d)

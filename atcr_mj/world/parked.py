@@ -16,13 +16,13 @@ the arm itself. The pin's compliance is MuJoCo's default constraint softness (so
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
-from .trolleys import TrolleyConfig, load_trolley_spec, take_options
+from ..control.kinematics import yaw_quat
+from .trolleys import TOW_FRONT, TrolleyConfig, load_trolley_spec, take_options
 
 PREFIX = "parked_"
 LATCH = "latch"
-TOW_SITE = PREFIX + "tow_front"
+TOW_SITE = PREFIX + TOW_FRONT
 
 
 def add_parked_trolley(spec: mujoco.MjSpec, cfg: TrolleyConfig,
@@ -32,9 +32,7 @@ def add_parked_trolley(spec: mujoco.MjSpec, cfg: TrolleyConfig,
     x, y, yaw = (float(v) for v in pose)
     child = load_trolley_spec(cfg)
     take_options(child, spec)
-    frame = spec.worldbody.add_frame(pos=[x, y, 0.0],
-                                     quat=[float(np.cos(yaw / 2)), 0.0, 0.0,
-                                           float(np.sin(yaw / 2))])
+    frame = spec.worldbody.add_frame(pos=[x, y, 0.0], quat=yaw_quat(yaw))
     spec.attach(child, prefix=PREFIX, frame=frame)
     return PREFIX + "frame"
 

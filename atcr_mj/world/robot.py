@@ -68,6 +68,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atcr_mj.checks import friction, nonneg, positive
+from atcr_mj.control.kinematics import yaw_quat
 from atcr_mj.errors import ConfigError
 from atcr_mj.world.assets import ROBOT_ASSET, asset
 from atcr_mj.world.robot_mjcf import Wheels, add_harness_parts, check_model, check_names, open_mjcf
@@ -161,7 +162,9 @@ class RobotConfig:
     docking_arm: bool = field(
         default=False,
         metadata={"help": "mount the docking arm (models/docking_arm.xml: lift, yaw, "
-                  "telescope) at the robot's hitch; the collection scenarios set it"},
+                  "telescope) at the robot's hitch; the collection scenarios set it. Its "
+                  "masses (3.3 kg), servo gains, force and velocity limits are assumptions "
+                  "(24 V linear-actuator class), each stated in the MJCF's header"},
     )
     wheel_friction: float = field(
         default=1.0,
@@ -281,10 +284,6 @@ def _timestep(text: str, name: str) -> float:
     return float(ts) if ts is not None else 0.002  # MuJoCo's default timestep
 
 
-def _yaw_quat(yaw: float) -> list[float]:
-    return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
-
-
 @dataclass(frozen=True)
 class LoadedRobot:
     """A robot's ``MjSpec`` with the harness's parts added, and what the scene needs of it."""
@@ -383,4 +382,4 @@ def set_robot_pose(spec: mujoco.MjSpec, x: float, y: float, yaw: float,
     floor); its orientation in the XML is replaced (a base body stands upright)."""
     body = spec.body(base)
     body.pos = [x, y, body.pos[2]]
-    body.quat = _yaw_quat(yaw)
+    body.quat = yaw_quat(yaw)

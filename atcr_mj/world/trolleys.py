@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atcr_mj.checks import choice, friction, nonneg, positive
+from atcr_mj.control.kinematics import yaw_quat
 from atcr_mj.errors import ConfigError
 from atcr_mj.world.assets import TROLLEY_ASSET, asset, asset_path, read_text
 from atcr_mj.world.couplings import COUPLINGS, HitchModel, add_coupling, add_hitch_sensors
@@ -300,6 +301,11 @@ def trolley_parts_mass() -> float:
     return total
 
 
+TOW_FRONT = "tow_front"
+"""The trolley's front tow point (a site of trolley.xml's frame): where a drawbar pins or
+the docking arm latches."""
+
+
 def take_options(child: mujoco.MjSpec, spec: mujoco.MjSpec) -> None:
     """Give ``child`` the ``<option>`` of ``spec`` before attaching it: the robot's governs
     the scene (MuJoCo keeps the parent's on attach, but logs an "Attach conflict" into
@@ -352,7 +358,7 @@ def add_trolley_chain(
     drawbar = cfg.coupling == "drawbar"
     x0, y0, yaw = robot_pose
     heading = np.array([np.cos(yaw), np.sin(yaw)])
-    quat = [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
+    quat = yaw_quat(yaw)
     bodies: list[str] = []
     tendons: list[str] = []
     rests: list[float] = []
@@ -362,12 +368,12 @@ def add_trolley_chain(
     for k in range(1, n + 1):
         child = load_trolley_spec(cfg)
         take_options(child, spec)
-        fx = float(child.site("tow_front").pos[0])
+        fx = float(child.site(TOW_FRONT).pos[0])
         rx = float(child.site("tow_rear").pos[0])
         pl, pr = (np.asarray(child.site(f"bar_{side}").pos, dtype=float) for side in "lr")
         run = length if drawbar else length - slack  # the coupling's length at the start
         if k == 1 and hitch_z is not None:
-            dz = hitch_z - float(child.body("frame").pos[2] + child.site("tow_front").pos[2])
+            dz = hitch_z - float(child.body("frame").pos[2] + child.site(TOW_FRONT).pos[2])
             if abs(dz) >= run:
                 raise ConfigError("trolley.hitch_length", f"must exceed the {abs(dz):.3f} m "
                                   "height between the robot's hitch and the trolley's tow "
