@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import math
@@ -136,20 +137,25 @@ def model_hashes(plant) -> list[str | None]:
     return [hashlib.sha256(s.spec.to_xml().encode()).hexdigest() for s in scenes]
 
 
-def provenance(cfg: ScenarioConfig, trace: Trace) -> dict:
-    """Versions of the software and hashes of the model and config that produced a run.
-
-    MuJoCo's version comes from the package metadata, so a kinematic run never imports it."""
+@functools.cache
+def _versions() -> dict[str, str]:
+    """The software versions of :func:`provenance`, read once per process (the package
+    metadata costs 10 ms a read: a third of a 32-row sweep's metrics time)."""
     from importlib.metadata import version
 
     from . import __version__
 
+    return {"atcr_mj": __version__, "mujoco": version("mujoco"), "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def provenance(cfg: ScenarioConfig, trace: Trace) -> dict:
+    """Versions of the software and hashes of the model and config that produced a run.
+
+    MuJoCo's version comes from the package metadata, so a kinematic run never imports it."""
     cfg_text = json.dumps(to_dict(cfg), sort_keys=True, allow_nan=True)
     return {
-        "atcr_mj": __version__,
-        "mujoco": version("mujoco"),
-        "numpy": np.__version__,
-        "python": platform.python_version(),
+        **_versions(),
         "model_sha256": trace.meta.get("model_sha256"),
         "config_sha256": hashlib.sha256(cfg_text.encode()).hexdigest(),
     }
@@ -163,12 +169,18 @@ PER_SIM_KEYS = ("name", "description", "seed", "initial.", "floor.mu", "floor.pa
                 "robot.mass", "robot.wheel_friction", "mapper.track_factor", "mapper.mu")
 
 
+@functools.cache
+def _per_sim(key: str) -> bool:
+    """Whether the config key ``key`` is one of :data:`PER_SIM_KEYS` (a prefix ending in
+    ``.`` covers its section, ``floor.mu`` covers ``floor.mu_step`` …); decided once per key."""
+    return any(key == p or (p.endswith(".") and key.startswith(p)) or
+               (key.startswith(p) and key[len(p):len(p) + 1] in ("", "_"))
+               for p in PER_SIM_KEYS)
+
+
 def batch_key(cfg: ScenarioConfig) -> str:
     """Configs with equal keys can step together in one ``mujoco.batch.Batch``."""
-    flat = {k: v for k, _, _, v in leaves(cfg)
-            if not any(k == p or (p.endswith(".") and k.startswith(p)) or
-                       (k.startswith(p) and k[len(p):len(p) + 1] in ("", "_"))
-                       for p in PER_SIM_KEYS)}
+    flat = {k: v for k, _, _, v in leaves(cfg) if not _per_sim(k)}
     flat["n_patches"] = len(cfg.floor.patches)
     return json.dumps(flat, sort_keys=True, default=str)
 

@@ -18,6 +18,7 @@ adds the checks that span sections.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import typing
@@ -168,10 +169,18 @@ class ScenarioConfig:
 # ----------------------------------------------------------------------------- introspection
 
 
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints`` of a config class, evaluated once per class (it compiles
+    every string annotation anew on each call: 0.2 ms per class, 3762 calls in a 32-row
+    sweep, a fifth of that sweep's Python time)."""
+    return typing.get_type_hints(cls)
+
+
 def leaves(obj: Any, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field, Any]]:
     """All leaves as ``(dotted_key, annotation, field, value)``."""
     out = []
-    hints = typing.get_type_hints(type(obj))
+    hints = _type_hints(type(obj))
     for f in dataclasses.fields(obj):
         val = getattr(obj, f.name)
         key = prefix + f.name
