@@ -82,6 +82,25 @@ def test_bench_api_without_render():
     assert res["timings"]["closed_loop"]["diverged"] == 0
 
 
+def test_stage_profile_splits_the_tick_and_adds_up():
+    from atcr_mj.bench.stages import STAGES, stage_profile
+    from atcr_mj.bench.sweeps import kinematic_config
+
+    kin = stage_profile(kinematic_config(0.3), repeats=1)
+    phys = stage_profile(configs(1, 0.2, engine="mujoco")[0], repeats=3)
+    assert kin["ticks"] == 301 and kin["engine"] == "kinematic" and phys["ticks"] == 21
+    for prof in (kin, phys):
+        us = prof["us_per_tick"]
+        assert set(us) == set(STAGES) | {"total"}
+        assert all(us[s] >= 0 for s in STAGES)
+        assert sum(us[s] for s in STAGES) == pytest.approx(us["total"], rel=1e-9)
+        assert us["controller"] > 0 and us["observer"] > 0 and us["physics"] > 0
+    assert phys["us_per_tick"]["plant"] > 0  # reading MuJoCo's state, apart from the step
+    assert phys["us_per_tick"]["sensing"] > kin["us_per_tick"]["sensing"] >= 0  # EKF vs copy
+    with pytest.raises(ValueError, match="repeats"):
+        stage_profile(kinematic_config(0.1), repeats=0)
+
+
 def test_bench_configs_spread_friction_and_validate_settings():
     cfgs = configs(3, 0.5)
     assert [c.floor.mu for c in cfgs] == pytest.approx([0.3, 0.6, 0.9])

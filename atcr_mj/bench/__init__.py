@@ -53,8 +53,11 @@ frame rate, ``--nthread`` sets the "all threads" count::
 The parts: :mod:`~atcr_mj.bench.common` (configs, scenes, clock), :mod:`~atcr_mj.bench.loops`
 (a, b, e), :mod:`~atcr_mj.bench.naive` (c), :mod:`~atcr_mj.bench.rendering` (the frame
 rate), :mod:`~atcr_mj.bench.timing` (:func:`run_bench`), :mod:`~atcr_mj.bench.sweeps` (the real
-sweep path, the kinematic run), :mod:`~atcr_mj.bench.nmpc` (one NMPC run: per-solve
-median/p99/max and the solves' share of the loop, since they are sequential) and
+sweep path, the kinematic run), :mod:`~atcr_mj.bench.stages` (where one tick's time goes,
+µs per tick by stage: controller, observer, sensing, mapper, physics, plant, record, the
+loop's own glue; for the single run and the kinematic run), :mod:`~atcr_mj.bench.nmpc`
+(one NMPC run: per-solve median/p99/max and the solves' share of the loop, since they are
+sequential) and
 :mod:`~atcr_mj.bench.args` (the command line).
 """
 

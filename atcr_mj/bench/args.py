@@ -37,6 +37,11 @@ def format_report(res: dict) -> str:
     if cr:
         lines.append("  in CPU seconds (work; robust to other processes): " + ", ".join(
             f"{k} {v:.2f}" for k, v in cr.items()))
+    for name, prof in res.get("stages", {}).items():
+        us = prof["us_per_tick"]
+        lines.append(f"  per tick, {name} ({prof['engine']}): {us['total']:.0f} us = " + ", ".join(
+            f"{k} {v:.0f}" for k, v in sorted(us.items(), key=lambda kv: -kv[1])
+            if k != "total"))
     r = res["render"]
     lines.append(f"  render 640x480: {r['fps']:.1f} frames/s ({r['backend']})" if r["available"]
                  else f"  render: unavailable ({r['reason']})")

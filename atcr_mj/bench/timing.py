@@ -22,7 +22,14 @@ from .loops import bare_batch, bare_mj_step, harness
 from .naive import naive_loop
 from .nmpc import nmpc_share
 from .rendering import render_fps
-from .sweeps import KINEMATIC_SCENARIO, KINEMATIC_SECONDS, kinematic_run, sweep_path
+from .stages import stage_profile
+from .sweeps import (
+    KINEMATIC_SCENARIO,
+    KINEMATIC_SECONDS,
+    kinematic_config,
+    kinematic_run,
+    sweep_path,
+)
 
 
 class _TimingBase(TypedDict):
@@ -91,9 +98,10 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
               log: Callable[[str], object] | None = None, progress: bool = True,
               kinematic_seconds: float = KINEMATIC_SECONDS, nmpc: bool = True) -> dict:
     """Run every measurement ``repeats`` times; return ``{"ratios", "timings", "config",
-    "render", "nmpc"}`` (see :mod:`atcr_mj.bench`; ``nmpc``: one NMPC run's solve times and
-    their share of the loop, :mod:`~atcr_mj.bench.nmpc`); the kinematic run simulates
-    ``kinematic_seconds``. ``log`` gets one line per measurement (none when
+    "render", "nmpc", "stages"}`` (see :mod:`atcr_mj.bench`; ``nmpc``: one NMPC run's solve
+    times and their share of the loop, :mod:`~atcr_mj.bench.nmpc`; ``stages``: where the
+    single run's and the kinematic run's ticks go, :mod:`~atcr_mj.bench.stages`); the
+    kinematic run simulates ``kinematic_seconds``. ``log`` gets one line per measurement (none when
     :func:`atcr_mj.progress.quiet`); ``progress`` shows a bar over the measurements on a
     terminal (:func:`atcr_mj.progress.enabled`)."""
     import mujoco
@@ -121,9 +129,13 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         harness(short[:1], "data"), bare_mj_step(short[0])
         sweep_path(min(nsim, 2), 0.1, n_all), kinematic_run(0.1)
 
-    with progress_bars.bar(1 + repeats * len(tasks) + int(render), "step", "bench",
+    with progress_bars.bar(1 + repeats * len(tasks) + int(render) + 1, "step", "bench",
                            show=progress) as bar:
         runs = _measure(tasks, repeats, warm_up, bar, log)
+        bar.set_postfix_str("stage profiles")
+        stages = {"single_run": stage_profile(one[0], repeats),
+                  "kinematic": stage_profile(kinematic_config(kinematic_seconds), repeats)}
+        bar.update()
         if render:
             bar.set_postfix_str("render frame rate")
             rend = render_fps(render_frames)
@@ -172,6 +184,7 @@ def run_bench(nsim: int = DEFAULTS["nsim"], seconds: float = DEFAULTS["seconds"]
         "timings": timings,
         "throughput": {k: steps / med[k] for k in ("bare_batch", "closed_loop", "naive_loop",
                                                     "bare_batch_1thread")},
+        "stages": stages,
         "render": rend if render else {"available": False, "reason": "not measured"},
         "nmpc": nmpc_share(seconds) if nmpc else {"available": False, "reason": "not measured"},
         "config": {"scenario": SCENARIO, "nsim": nsim, "seconds": seconds, "repeats": repeats,

@@ -18,7 +18,6 @@ adds the checks that span sections.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import typing
@@ -169,12 +168,17 @@ class ScenarioConfig:
 # ----------------------------------------------------------------------------- introspection
 
 
-@functools.cache
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
 def _type_hints(cls: type) -> dict[str, Any]:
     """``typing.get_type_hints`` of a config class, evaluated once per class (it compiles
     every string annotation anew on each call: 0.2 ms per class, 3762 calls in a 32-row
     sweep, a fifth of that sweep's Python time)."""
-    return typing.get_type_hints(cls)
+    hints = _HINTS.get(cls)
+    if hints is None:
+        hints = _HINTS[cls] = typing.get_type_hints(cls)
+    return hints
 
 
 def leaves(obj: Any, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field, Any]]:
