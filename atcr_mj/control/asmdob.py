@@ -26,6 +26,9 @@ Discretisation at the control period ``h`` (deviations, named):
   ``(σ_k − σ_{k−1}) / h``;
 * ``σ_3`` is wrapped to ``[−π, π)`` because a measured heading may be wrapped;
 * ``delta > 0`` replaces every ``sgn`` by ``tanh(·/δ)`` (boundary layer; 0 = exact).
+
+The update is one numba kernel, :func:`_update`, a loop over the batch's rows that advances
+the state arrays in place (README, deviation 12: compiled floats).
 """
 
 from __future__ import annotations
@@ -33,11 +36,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..checks import nonneg, open_unit, positive
 from .discrete import decay
-from .kinematics import T_times_u, wrap_angle
-from .switching import sgn, sgn_pow
+from .kinematics import wrap_1
+from .switching import sgn_1, sgn_pow_1
 
 Array = np.ndarray
 
@@ -89,39 +93,60 @@ class ASMDOB:
         self.d_hat = np.zeros((n, 3))
         self.beta_hat = np.zeros(n)
         self.sigma = np.zeros((n, 3))
-        self.mu = self._mu(self.sigma)
+        self.mu = np.empty((n, 3))
+        c = self.cfg
+        for j in range(3):  # μ(σ = 0), by the same kernel as the update's
+            self.mu[:, j] = _mu(0.0, c.c1, c.c2, c.alpha1, c.kd, c.delta)
         self.s = np.zeros((n, 3))
         self._theta = q0[:, 2].astype(float).copy()
         self._started = False
-        self._switch: Array  # (k_s + β̂) sgn(s) of the last tick, set by update()
-
-    def _mu(self, sigma: Array) -> Array:
-        c = self.cfg
-        return (
-            -c.c1 * sigma
-            - c.c2 * sgn_pow(sigma, c.alpha1, c.delta)
-            - c.kd * sgn(sigma, c.delta)
-        )
+        self._switch = np.zeros((n, 3))  # (k_s + β̂) sgn(s) of the last tick
 
     def update(self, q: Array, u_applied: Array) -> tuple[Array, Array]:
-        c, h = self.cfg, self.h
-        if self._started:
-            # propagate k-1 -> k with the applied input (held) and the k-1 switching terms
-            target = self.zeta + c.lambda1 * self.sigma - self._switch / c.lambda2
-            self.z = self.z + h * (T_times_u(self._theta, u_applied) + self.mu)
-            self.zeta = self._a0 * self.zeta + (1.0 - self._a0) * self.mu
-            self.d_hat = self._a2 * self.d_hat + (1.0 - self._a2) * target
-            s_norm = np.sqrt((self.s * self.s).sum(axis=1))  # = np.linalg.norm(axis=1)
-            self.beta_hat = self._a3 * self.beta_hat + (1.0 - self._a3) * s_norm / c.lambda3
-        sigma = self.z - q
-        sigma[:, 2] = wrap_angle(sigma[:, 2])
-        sigma_dot = (sigma - self.sigma) / h if self._started else np.zeros_like(sigma)
-        self.sigma = sigma
-        self.mu = self._mu(sigma)
-        self.s = sigma_dot + c.lambda1 * sigma
-        self._theta = q[:, 2].astype(float).copy()
+        c = self.cfg
+        d_hat_dot = _update(q, u_applied, self._started, self.h, c.c1, c.c2, c.alpha1, c.kd,
+                            c.lambda1, c.lambda2, c.lambda3, c.ks, c.delta, self._a0,
+                            self._a2, self._a3, self.z, self.zeta, self.d_hat, self.beta_hat,
+                            self.sigma, self.mu, self.s, self._theta, self._switch)
         self._started = True
-        # (k_s + β̂) sgn(s) at tick k: in d̂̇ now, held over the next period's update
-        self._switch = (c.ks + self.beta_hat)[:, None] * sgn(self.s, c.delta)
-        d_hat_dot = c.lambda2 * (self.zeta + c.lambda1 * sigma - self.d_hat) - self._switch
         return self.d_hat.copy(), d_hat_dot
+
+
+@njit(cache=True, inline="always")
+def _mu(sigma: float, c1: float, c2: float, alpha1: float, kd: float, delta: float) -> float:
+    """``μ = −c1 σ − c2 sgn^α1(σ) − k_d sgn(σ)`` of one channel."""
+    return -c1 * sigma - c2 * sgn_pow_1(sigma, alpha1, delta) - kd * sgn_1(sigma, delta)
+
+
+@njit(cache=True)
+def _update(q, u, started, h, c1, c2, alpha1, kd, l1, l2, l3, ks, delta, a0, a2, a3,
+            z, zeta, d_hat, beta_hat, sigma_prev, mu, s, theta, switch):  # noqa: ANN001
+    """One update of every run, the state arrays advanced in place; returns ``d̂̇``."""
+    n = q.shape[0]
+    d_hat_dot = np.empty((n, 3))
+    for i in range(n):
+        if started:
+            # propagate k-1 -> k with the applied input (held) and the k-1 switching terms
+            tu0 = u[i, 0] * np.cos(theta[i])
+            tu1 = u[i, 0] * np.sin(theta[i])
+            s_norm = np.sqrt(s[i, 0] * s[i, 0] + s[i, 1] * s[i, 1] + s[i, 2] * s[i, 2])
+            for j in range(3):
+                target = zeta[i, j] + l1 * sigma_prev[i, j] - switch[i, j] / l2
+                tu = tu0 if j == 0 else (tu1 if j == 1 else u[i, 1])
+                z[i, j] = z[i, j] + h * (tu + mu[i, j])
+                zeta[i, j] = a0 * zeta[i, j] + (1.0 - a0) * mu[i, j]
+                d_hat[i, j] = a2 * d_hat[i, j] + (1.0 - a2) * target
+            beta_hat[i] = a3 * beta_hat[i] + (1.0 - a3) * s_norm / l3
+        for j in range(3):
+            sig = z[i, j] - q[i, j]
+            if j == 2:  # a measured heading may be wrapped
+                sig = wrap_1(sig)
+            sig_dot = (sig - sigma_prev[i, j]) / h if started else 0.0
+            sigma_prev[i, j] = sig
+            mu[i, j] = _mu(sig, c1, c2, alpha1, kd, delta)
+            s[i, j] = sig_dot + l1 * sig
+            # (k_s + β̂) sgn(s) at tick k: in d̂̇ now, held over the next period's update
+            switch[i, j] = (ks + beta_hat[i]) * sgn_1(s[i, j], delta)
+            d_hat_dot[i, j] = l2 * (zeta[i, j] + l1 * sig - d_hat[i, j]) - switch[i, j]
+        theta[i] = q[i, 2]
+    return d_hat_dot

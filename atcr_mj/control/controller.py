@@ -26,8 +26,9 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
-from .kinematics import unwrap_towards
+from .kinematics import wrap_1
 from .reference import RefSample
 
 Array = np.ndarray
@@ -60,10 +61,58 @@ class Controller(Protocol):
 PHI_DOT_MODES = ("analytic", "filter")
 
 
+@njit(cache=True, inline="always")
+def error_rate_1(th: float, v: float, dh: float, rv: float, axis: int) -> float:
+    """Axis ``axis`` (0: x, 1: y) of :func:`model_error_rate` for one run."""
+    return (v * (np.cos(th) if axis == 0 else np.sin(th)) + dh) - rv
+
+
+@njit(cache=True)
+def _error_rate_batch(q: Array, u: Array, d_hat: Array, rv: Array) -> Array:
+    n = q.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        ir = i if rv.shape[0] > 1 else 0
+        for j in range(2):
+            out[i, j] = error_rate_1(q[i, 2], u[i, 0], d_hat[i, j], rv[ir, j], j)
+    return out
+
+
 def model_error_rate(q: Array, u: Array, d_hat: Array, ref: RefSample) -> Array:
     """Model estimate of the planar error rate: ``ė = [v cos θ, v sin θ] + d̂_xy − ṗ_d``."""
-    th = q[:, 2]
-    return np.stack([u[:, 0] * np.cos(th), u[:, 0] * np.sin(th)], 1) + d_hat[:, :2] - ref.v
+    return _error_rate_batch(q, u, d_hat, ref.v)
+
+
+@njit(cache=True, inline="always")
+def shape_1(m0: float, m1: float, md0: float, md1: float, phi_prev: float, phi_f: float,
+            first: bool, analytic: bool, m_min2: float, tau: float, a: float
+            ) -> tuple[float, float, float, float]:
+    """One run of :class:`HeadingShaper`: ``v, φ, φ̇`` and the filter's next ``φ_f``."""
+    n2 = m0 * m0 + m1 * m1
+    ok = n2 > m_min2
+    phi = phi_prev + wrap_1(np.arctan2(m1, m0) - phi_prev) if ok else phi_prev
+    if analytic:
+        phi_dot = (m0 * md1 - m1 * md0) / max(n2, 1e-300) if ok else 0.0
+    else:
+        if first:
+            phi_f = phi
+        phi_dot = (phi - phi_f) / tau
+        phi_f = phi + (phi_f - phi) * a
+    v = np.sqrt(n2) if ok else m0 * np.cos(phi) + m1 * np.sin(phi)
+    return v, phi, phi_dot, phi_f
+
+
+@njit(cache=True)
+def _shape_batch(m: Array, m_dot: Array, phi: Array, phi_f: Array, first: bool,
+                 analytic: bool, m_min2: float, tau: float, a: float) -> Array:
+    """:func:`shape_1` per run; updates ``phi``, ``phi_f`` in place, returns ``(3, N)``."""
+    out = np.empty((3, m.shape[0]))
+    for i in range(m.shape[0]):
+        v, ph, pd, pf = shape_1(m[i, 0], m[i, 1], m_dot[i, 0], m_dot[i, 1], phi[i], phi_f[i],
+                                first, analytic, m_min2, tau, a)
+        out[0, i], out[1, i], out[2, i] = v, ph, pd
+        phi[i], phi_f[i] = ph, pf
+    return out
 
 
 class HeadingShaper:
@@ -74,6 +123,7 @@ class HeadingShaper:
             raise ValueError(f"phi_dot must be one of {PHI_DOT_MODES}, got {mode!r}")
         self.h, self.mode, self.tau, self.m_min = h, mode, tau, m_min
         self._a = float(np.exp(-h / tau))
+        self.m_min2 = m_min**2
 
     def reset(self, q0: Array) -> None:
         self.phi = q0[:, 2].astype(float).copy()
@@ -81,20 +131,7 @@ class HeadingShaper:
         self._first = True
 
     def __call__(self, m: Array, m_dot: Array) -> tuple[Array, Array, Array]:
-        n2 = np.sum(m * m, axis=1)
-        ok = n2 > self.m_min**2
-        raw = np.arctan2(m[:, 1], m[:, 0])
-        phi = np.where(ok, unwrap_towards(raw, self.phi), self.phi)
-        if self.mode == "analytic":
-            phi_dot = np.where(
-                ok, (m[:, 0] * m_dot[:, 1] - m[:, 1] * m_dot[:, 0]) / np.maximum(n2, 1e-300), 0.0
-            )
-        else:
-            if self._first:
-                self.phi_f = phi.copy()
-            phi_dot = (phi - self.phi_f) / self.tau
-            self.phi_f = phi + (self.phi_f - phi) * self._a
+        out = _shape_batch(m, m_dot, self.phi, self.phi_f, self._first,
+                           self.mode == "analytic", self.m_min2, self.tau, self._a)
         self._first = False
-        self.phi = phi
-        v = np.where(ok, np.sqrt(n2), m[:, 0] * np.cos(phi) + m[:, 1] * np.sin(phi))
-        return v, phi, phi_dot
+        return out[0], out[1], out[2]

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..checks import open_unit
 from ..errors import ConfigError
@@ -153,8 +154,8 @@ class Funnel:
         self._grid = ({float(x): i for i, x in enumerate(t)}, tab)
         return rho.copy()
 
-    def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
-        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` of ``axes`` at ``t``: they depend on ``t`` only, and a
+    def consts(self, t: float) -> Array:
+        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` at ``t``, ``(6, 3)``: they depend on ``t`` only, and a
         control tick asks for them several times (two transforms, the controller's ``ρ̈``),
         so at the times of :meth:`prepare` (every tick of a run) they come from its table,
         and elsewhere are formed anew (the same floats)."""
@@ -162,11 +163,14 @@ class Funnel:
         if grid is not None:
             i = grid[0].get(t)
             if i is not None:
-                return tuple(grid[1][i, :, axes])
-        rho, rho_dot = self.rho(t)[axes], self.rho_dot(t)[axes]
-        eps = self.eps[axes]
-        er = eps * rho
-        return rho, rho_dot, self.rho_ddot(t)[axes], er, er**2, -eps * rho_dot
+                return grid[1][i]
+        rho, rho_dot = self.rho(t), self.rho_dot(t)
+        er = self.eps * rho
+        return np.stack([rho, rho_dot, self.rho_ddot(t), er, er**2, -self.eps * rho_dot])
+
+    def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
+        """:meth:`consts` of ``axes``, as a tuple of six arrays."""
+        return tuple(self.consts(t)[:, axes])
 
     def rho_ddot_of(self, t: float, axes: slice) -> Array:
         """``ρ̈(t)[axes]`` (from :meth:`prepare`'s table like the transform's constants)."""
@@ -178,17 +182,39 @@ class Funnel:
         ``axes`` selects the funnel axes ``e`` holds (``slice(0, 2)``: ``e`` is (N, 2) of x, y);
         the transform is element-wise, so a subset costs proportionally less.
         """
-        rho, rho_dot, _, er, er2, neps_rho_dot = self._consts(t, axes)
-        r_raw = e / er
-        a = np.abs(r_raw)
-        violated = a >= 1.0
-        r_f = np.where(np.isnan(r_raw), 0.0, r_raw)  # ±inf are clipped below
-        clipped = a >= self.r_max  # |r_f| >= r_max: NaN rows (r_f = 0) compare False either way
-        r = np.minimum(np.maximum(r_f, -self.r_max), self.r_max)
-        ec = r * er
-        den = er2 - ec**2
-        eta = np.arctanh(r)
-        Lam = er / den
-        Phi = neps_rho_dot * ec / den
-        margin = 1.0 - a
-        return FunnelState(rho, rho_dot, eta, Lam, Phi, r, margin, violated, clipped)
+        c = self.consts(t)[:, axes]
+        e = np.asarray(e, dtype=float)
+        out = _transform_batch(e, c, self.r_max)
+        eta, Lam, Phi, r, margin = out[:5]
+        violated, clipped = out[5] != 0, out[6] != 0
+        return FunnelState(c[0], c[1], eta, Lam, Phi, r, margin, violated, clipped)
+
+
+@njit(cache=True, inline="always")
+def transform_1(e: float, er: float, er2: float, neps_rho_dot: float, r_max: float
+                ) -> tuple[float, float, float, float, float, bool, bool]:
+    """The transform of one error ``e`` given ``ε ρ``, ``(ε ρ)²``, ``−ε ρ̇`` of its axis:
+    ``η, Λ, Φ, r, margin, violated, clipped`` (the exit policy of the module docstring)."""
+    r_raw = e / er
+    a = np.abs(r_raw)
+    violated = a >= 1.0
+    r_f = 0.0 if r_raw != r_raw else r_raw  # NaN -> 0; ±inf are clipped below
+    clipped = a >= r_max  # NaN rows compare False
+    r = min(max(r_f, -r_max), r_max)
+    ec = r * er
+    den = er2 - ec**2
+    return np.arctanh(r), er / den, neps_rho_dot * ec / den, r, 1.0 - a, violated, clipped
+
+
+@njit(cache=True)
+def _transform_batch(e: Array, c: Array, r_max: float) -> Array:
+    """:func:`transform_1` over ``e`` (N, A) with the constants ``c`` (6, A): ``(7, N, A)``."""
+    n, na = e.shape
+    out = np.empty((7, n, na))
+    for i in range(n):
+        for j in range(na):
+            eta, lam, phi, r, margin, viol, clip = transform_1(e[i, j], c[3, j], c[4, j],
+                                                                c[5, j], r_max)
+            out[0, i, j], out[1, i, j], out[2, i, j], out[3, i, j] = eta, lam, phi, r
+            out[4, i, j], out[5, i, j], out[6, i, j] = margin, viol, clip
+    return out

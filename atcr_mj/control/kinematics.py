@@ -12,13 +12,23 @@ All functions take batched arrays with a leading axis ``N``.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, vectorize
 
 Array = np.ndarray
 
 
+@njit(cache=True, inline="always")
+def wrap_1(a: float) -> float:
+    """Wrap an angle to ``[-π, π)`` (the scalar kernel; :func:`wrap_angle` is its ufunc)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+_wrap_u = vectorize(["float64(float64)"], cache=True)(wrap_1.py_func)
+
+
 def wrap_angle(a: Array | float) -> Array:
     """Wrap angles to ``[-π, π)``."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+    return _wrap_u(np.asarray(a, dtype=float))
 
 
 def yaw_quat(yaw: float) -> list[float]:

@@ -48,6 +48,13 @@ analytic ``ṁ``::
 with the same ``ė`` as above (first tick: the barrier loop's nominal
 ``ė = ρ̇ e/ρ − ερ H``). The exit policy is the same: ``r`` clipped to ``±r_max`` (then
 ``η̇ = 0``), so ``η ≤ artanh r_max`` and every term stays finite.
+
+Implementation: the whole tick is one numba kernel, :func:`_tick` (a loop over the batch's
+rows calling :func:`planar_1` per axis, the shaper's ``shape_1`` and the funnel's
+``transform_1``), so one run and a sweep share its code and a row's floats do not depend on
+N; :meth:`PPC.planar` exposes step 1 alone through the same :func:`planar_1`. The floats
+differ from a numpy evaluation in the last bits (the C library's ``atanh``, ``pow``,
+``atan2``; README, deviation 12).
 """
 
 from __future__ import annotations
@@ -55,13 +62,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..checks import choice, nonneg, open_unit, positive
-from .controller import PHI_DOT_MODES, ControlOutput, HeadingShaper, model_error_rate
-from .funnel import Funnel, FunnelState
-from .kinematics import wrap_angle
+from .controller import PHI_DOT_MODES, ControlOutput, HeadingShaper, error_rate_1, shape_1
+from .funnel import Funnel, FunnelState, transform_1
+from .kinematics import wrap_1
 from .reference import RefSample
-from .switching import d_sgn, d_sgn_pow, sgn, sgn_pow
+from .switching import d_sgn_1, d_sgn_pow_1, sgn_1, sgn_pow_1
 
 Array = np.ndarray
 
@@ -101,18 +109,108 @@ class PPCConfig:
         choice(prefix + "form", self.form, PPC_FORMS)
 
 
-def _H(eta: Array, k1: Array, k2: Array, k3: Array, p: float, delta: float) -> Array:
-    return k1 * eta + k2 * sgn_pow(eta, p, delta) + k3 * sgn(eta, delta)
+@njit(cache=True, inline="always")
+def _H(eta: float, k1: float, k2: float, k3: float, p: float, delta: float) -> float:
+    return k1 * eta + k2 * sgn_pow_1(eta, p, delta) + k3 * sgn_1(eta, delta)
 
 
-def _dH(eta: Array, k1, k2, k3, p: float, delta: float, floor: float) -> Array:
-    out = k1 + k2 * d_sgn_pow(eta, p, delta, floor)
+@njit(cache=True, inline="always")
+def _dH(eta: float, k1: float, k2: float, k3: float, p: float, delta: float, floor: float
+        ) -> float:
+    out = k1 + k2 * d_sgn_pow_1(eta, p, delta, floor)
     # the exact sign's derivative is 0: k3 · 0 adds nothing (k1 > 0, so never to a −0.0)
-    return out + k3 * d_sgn(eta, delta) if delta > 0 else out
+    return out + k3 * d_sgn_1(eta, delta) if delta > 0 else out
+
+
+@njit(cache=True, inline="always")
+def planar_1(e, c, j, rv, ra, dh, dhd, ed_in, has_ed, k1, k2, k3, p, delta, floor, barrier,
+             eps, r_max):  # noqa: ANN001 (scalars; typed by numba)
+    """Step 1 on axis ``j`` (0: x, 1: y) of one run, either form: ``m, ṁ`` and the funnel's
+    ``η, Λ, Φ, r, margin, violated, clipped``. ``c`` is :meth:`Funnel.consts` at ``t``;
+    ``ed_in`` is the error rate when ``has_ed`` (else the nominal loop's)."""
+    rho, rho_dot, rho_ddot, er = c[0, j], c[1, j], c[2, j], c[3, j]
+    eta, Lam, Phi, r, margin, viol, clip = transform_1(e, er, c[4, j], c[5, j], r_max)
+    H = _H(eta, k1, k2, k3, p, delta)
+    if barrier:  # m = ẋ_d − d̂ + ρ̇ e/ρ − ερ H(η)
+        ec = r * er  # the error the law sees (clipped to ±r_max ε ρ by the exit policy)
+        ff = rho_dot * ec / rho
+        m = rv + ff - er * H - dh
+        ed = ed_in if has_ed else ff - er * H
+    else:  # eq. (30)
+        m = rv + (-Phi - H) / Lam - dh
+        ec = r * eps * rho
+        ed = ed_in if has_ed else (-Phi - H) / Lam
+    if clip:  # where the exit policy clips, the law sees e_c = ±r_max ε ρ(t)
+        ed = ec * rho_dot / rho
+    d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
+    eta_dot = Phi + Lam * ed
+    H_dot = _dH(eta, k1, k2, k3, p, delta, floor) * eta_dot
+    if barrier:
+        m_dot = ra + d_ff - eps * rho_dot * H - er * H_dot - dhd
+    else:  # analytic derivative along the nominal loop (identities inside the funnel)
+        L_dot = eps * rho_dot - 2 * ec * ed / (eps * rho) + ec**2 * rho_dot / (eps * rho**2)
+        m_dot = ra + d_ff - L_dot * H - (1.0 / Lam) * H_dot - dhd
+    return m, m_dot, eta, Lam, Phi, r, margin, viol, clip
+
+
+@njit(cache=True)
+def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, k1, k2, k3, p, delta, floor, barrier,
+                  eps, r_max):  # noqa: ANN001
+    """:func:`planar_1` over the runs and axes: ``(9, N, 2)`` (see :meth:`PPC.planar`)."""
+    n = e_xy.shape[0]
+    out = np.empty((9, n, 2))
+    for i in range(n):
+        ir = i if rv.shape[0] > 1 else 0
+        for j in range(2):
+            o = planar_1(e_xy[i, j], c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j],
+                         ed[i if has_ed else 0, j], has_ed, k1[j], k2[j], k3[j], p, delta,
+                         floor, barrier, eps[j], r_max)
+            out[0, i, j], out[1, i, j], out[2, i, j], out[3, i, j] = o[0], o[1], o[2], o[3]
+            out[4, i, j], out[5, i, j], out[6, i, j] = o[4], o[5], o[6]
+            out[7, i, j], out[8, i, j] = o[7], o[8]
+    return out
+
+
+@njit(cache=True)
+def _tick(q, c, rp, rv, ra, dh, dhd, u_prev, has_prev, k1, k2, k3, p, delta, floor, barrier,
+          eps, r_max, phi_s, phi_f, first, analytic, m_min2, tau, a):  # noqa: ANN001
+    """One control tick of every run (see :meth:`PPC.__call__`); updates the shaper's
+    ``phi_s``, ``phi_f`` in place and returns ``u, e, φ, φ̇, m``."""
+    n = q.shape[0]
+    u, e, m = np.empty((n, 2)), np.empty((n, 3)), np.empty((n, 2))
+    phi, phi_dot = np.empty(n), np.empty(n)
+    for i in range(n):
+        ir = i if rp.shape[0] > 1 else 0
+        mj, mdj = np.empty(2), np.empty(2)
+        for j in range(2):
+            e[i, j] = q[i, j] - rp[ir, j]
+            ed = error_rate_1(q[i, 2], u_prev[i if has_prev else 0, 0], dh[i, j], rv[ir, j],
+                              j) if has_prev else 0.0
+            o = planar_1(e[i, j], c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j], ed,
+                         has_prev, k1[j], k2[j], k3[j], p, delta, floor, barrier, eps[j],
+                         r_max)
+            mj[j], mdj[j] = o[0], o[1]
+        v, ph, pd, pf = shape_1(mj[0], mj[1], mdj[0], mdj[1], phi_s[i], phi_f[i], first,
+                                analytic, m_min2, tau, a)
+        phi_s[i], phi_f[i] = ph, pf
+        e[i, 2] = wrap_1(q[i, 2] - ph)
+        eta3, Lam3, Phi3, r3, _, _, _ = transform_1(e[i, 2], c[3, 2], c[4, 2], c[5, 2], r_max)
+        H3 = _H(eta3, k1[2], k2[2], k3[2], p, delta)
+        if barrier:
+            er3 = eps[2] * c[0, 2]
+            w = pd - dh[i, 2] + c[1, 2] * (r3 * er3) / c[0, 2] - er3 * H3
+        else:  # eq. (34)
+            w = pd - dh[i, 2] + (-Phi3 - H3) / Lam3
+        u[i, 0], u[i, 1] = v, w
+        phi[i], phi_dot[i], m[i, 0], m[i, 1] = ph, pd, mj[0], mj[1]
+    return u, e, phi, phi_dot, m
+
+
+_NO_RATE = np.zeros((1, 2))
 
 
 class PPC:
-    """Batched PPC backstepping controller."""
+    """Batched PPC backstepping controller (a thin holder of state around :func:`_tick`)."""
 
     name = "ppc"
 
@@ -125,6 +223,8 @@ class PPC:
         self.k1 = np.array([c.k1, c.k1, c.k1_theta or c.k1])
         self.k2 = np.array([c.k2, c.k2, c.k2_theta or c.k2])
         self.k3 = np.array([c.k3, c.k3, c.k3_theta])
+        self._law = (self.k1, self.k2, self.k3, c.p, c.delta, c.eta_floor, c.form == "barrier",
+                     funnel.eps, funnel.r_max)
 
     def reset(self, q0: Array) -> None:
         self.shaper.reset(q0)
@@ -139,78 +239,24 @@ class PPC:
         d_hat_dot: Array,
         e_dot: Array | None = None,
     ) -> tuple[Array, Array, FunnelState]:
-        """Step 1: ``m`` of eq. (30) and its time derivative ``ṁ``."""
-        c, F = self.cfg, self.funnel
-        fs = F.transform(e_xy, t, slice(0, 2))
-        k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
-        eta, Lam, Phi = fs.eta, fs.Lambda, fs.Phi
-        H = _H(eta, k1, k2, k3, c.p, c.delta)
-        if c.form == "barrier":
-            return self._planar_barrier(t, fs, H, ref, d_hat, d_hat_dot, e_dot)
-        m = ref.v + (-Phi - H) / Lam - d_hat[:, :2]
-        # analytic derivative along the nominal loop (identities inside the funnel)
-        eps, rho = F.eps[:2], fs.rho
-        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot_of(t, slice(0, 2))
-        ec = fs.r * eps * rho
-        ed = (-Phi - H) / Lam if e_dot is None else e_dot
-        # where the exit policy clips, the law sees e_c = ±r_max ε ρ(t): ė_c = e_c ρ̇ / ρ
-        ed = np.where(fs.clipped, ec * rho_dot / rho, ed)
-        d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
-        L = 1.0 / Lam
-        L_dot = eps * rho_dot - 2 * ec * ed / (eps * rho) + ec**2 * rho_dot / (eps * rho**2)
-        eta_dot = Phi + Lam * ed
-        H_dot = _dH(eta, k1, k2, k3, c.p, c.delta, c.eta_floor) * eta_dot
-        m_dot = ref.a + d_ff - L_dot * H - L * H_dot - d_hat_dot[:, :2]
-        return m, m_dot, fs
-
-    def _planar_barrier(
-        self,
-        t: float,
-        fs: FunnelState,
-        H: Array,
-        ref: RefSample,
-        d_hat: Array,
-        d_hat_dot: Array,
-        e_dot: Array | None,
-    ) -> tuple[Array, Array, FunnelState]:
-        """Step 1 of the barrier form: ``m = ẋ_d − d̂ + ρ̇ e/ρ − ερ H(η)`` and ``ṁ``."""
-        c, F = self.cfg, self.funnel
-        k1, k2, k3 = self.k1[:2], self.k2[:2], self.k3[:2]
-        eps, rho = F.eps[:2], fs.rho
-        rho_dot, rho_ddot = fs.rho_dot, F.rho_ddot_of(t, slice(0, 2))
-        er = eps * rho
-        ec = fs.r * er  # the error the law sees (clipped to ±r_max ε ρ by the exit policy)
-        ff = rho_dot * ec / rho
-        m = ref.v + ff - er * H - d_hat[:, :2]
-        ed = ff - er * H if e_dot is None else e_dot
-        ed = np.where(fs.clipped, ec * rho_dot / rho, ed)  # clipped: r held, η̇ = 0
-        d_ff = rho_ddot * ec / rho + rho_dot * ed / rho - rho_dot**2 * ec / rho**2
-        eta_dot = fs.Phi + fs.Lambda * ed
-        H_dot = _dH(fs.eta, k1, k2, k3, c.p, c.delta, c.eta_floor) * eta_dot
-        m_dot = ref.a + d_ff - eps * rho_dot * H - er * H_dot - d_hat_dot[:, :2]
-        return m, m_dot, fs
+        """Step 1: ``m`` of eq. (30) (or the barrier form's) and its time derivative ``ṁ``."""
+        cs = self.funnel.consts(t)
+        has = e_dot is not None
+        o = _planar_batch(e_xy, cs, ref.v, ref.a, d_hat, d_hat_dot,
+                          e_dot if e_dot is not None else _NO_RATE, has, *self._law)
+        fs = FunnelState(cs[0, :2], cs[1, :2], o[2], o[3], o[4], o[5], o[6], o[7] != 0,
+                         o[8] != 0)
+        return o[0], o[1], fs
 
     def __call__(
         self, t: float, q: Array, ref: RefSample, d_hat: Array, d_hat_dot: Array
     ) -> ControlOutput:
-        c = self.cfg
-        e_xy = q[:, :2] - ref.p
-        e_dot = None if self.u_prev is None else model_error_rate(q, self.u_prev, d_hat, ref)
-        m, m_dot, _ = self.planar(t, e_xy, ref, d_hat, d_hat_dot, e_dot)
-        v, phi, phi_dot = self.shaper(m, m_dot)
-        e = np.empty((len(q), 3))
-        e[:, :2] = e_xy
-        e[:, 2] = wrap_angle(q[:, 2] - phi)
-        fs = self.funnel.transform(e[:, 2:], t, slice(2, 3))
-        eta3, Lam3, Phi3 = fs.eta[:, 0], fs.Lambda[:, 0], fs.Phi[:, 0]
-        H3 = _H(eta3, self.k1[2], self.k2[2], self.k3[2], c.p, c.delta)
-        if c.form == "barrier":
-            er3 = self.funnel.eps[2] * fs.rho[0]
-            ec3 = fs.r[:, 0] * er3
-            w = phi_dot - d_hat[:, 2] + fs.rho_dot[0] * ec3 / fs.rho[0] - er3 * H3
-        else:
-            w = phi_dot - d_hat[:, 2] + (-Phi3 - H3) / Lam3
-        u = np.empty((len(q), 2))
-        u[:, 0], u[:, 1] = v, w
+        sh = self.shaper
+        has = self.u_prev is not None
+        u, e, phi, phi_dot, m = _tick(
+            q, self.funnel.consts(t), ref.p, ref.v, ref.a, d_hat, d_hat_dot,
+            self.u_prev if self.u_prev is not None else _NO_RATE, has, *self._law,
+            sh.phi, sh.phi_f, sh._first, sh.mode == "analytic", sh.m_min2, sh.tau, sh._a)
+        sh._first = False
         self.u_prev = u.copy()
         return ControlOutput(u, e, phi, phi_dot, m)

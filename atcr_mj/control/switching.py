@@ -9,27 +9,71 @@ default everywhere) is the paper's exact form.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, vectorize
 
 Array = np.ndarray
+
+# One implementation per law: the scalar kernels below (``*_1``) are what compiled callers
+# (the PPC tick, the ASMDOB update) inline; the array functions are numpy ufuncs built from
+# the same Python source by ``numba.vectorize`` (no numpy twin).
+
+
+@njit(cache=True, inline="always")
+def sgn_1(x: float, delta: float) -> float:
+    """``sign(x)`` (numpy's: 0 at 0, NaN at NaN), or ``tanh(x/δ)`` with ``δ > 0``."""
+    if delta > 0:
+        return np.tanh(x / delta)
+    if x > 0:
+        return 1.0
+    if x < 0:
+        return -1.0
+    return 0.0 if x == 0 else x
+
+
+@njit(cache=True, inline="always")
+def sgn_pow_1(x: float, a: float, delta: float) -> float:
+    return np.abs(x) ** a * sgn_1(x, delta)
+
+
+@njit(cache=True, inline="always")
+def d_sgn_1(x: float, delta: float) -> float:
+    if delta > 0:
+        return (1.0 - np.tanh(x / delta) ** 2) / delta
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def d_sgn_pow_1(x: float, a: float, delta: float, floor: float) -> float:
+    ax = np.abs(x)
+    if not (ax >= floor or ax != ax):  # np.maximum(|x|, floor): NaN propagates
+        ax = floor
+    out = a * ax ** (a - 1.0) * (np.abs(sgn_1(x, delta)) if delta > 0 else 1.0)
+    if delta > 0:
+        out = out + np.abs(x) ** a * d_sgn_1(x, delta)
+    return out
+
+
+_F2, _F3, _F4 = "float64(float64, float64)", "float64(float64, float64, float64)", \
+    "float64(float64, float64, float64, float64)"
+_sgn_u = vectorize([_F2], cache=True)(sgn_1.py_func)
+_sgn_pow_u = vectorize([_F3], cache=True)(sgn_pow_1.py_func)
+_d_sgn_u = vectorize([_F2], cache=True)(d_sgn_1.py_func)
+_d_sgn_pow_u = vectorize([_F4], cache=True)(d_sgn_pow_1.py_func)
 
 
 def sgn(x: Array, delta: float = 0.0) -> Array:
     """``sign(x)``, or ``tanh(x/δ)`` with a boundary layer ``δ > 0``."""
-    if delta > 0:
-        return np.tanh(x / delta)
-    return np.sign(x)
+    return _sgn_u(x, delta)
 
 
 def sgn_pow(x: Array, a: float, delta: float = 0.0) -> Array:
     """``sgn^a(x) = |x|^a sgn(x)`` (with the same optional boundary layer)."""
-    return np.abs(x) ** a * sgn(x, delta)
+    return _sgn_pow_u(x, a, delta)
 
 
 def d_sgn(x: Array, delta: float = 0.0) -> Array:
     """Derivative of :func:`sgn` with respect to ``x`` (0 a.e. for the exact sign)."""
-    if delta > 0:
-        return (1.0 - np.tanh(x / delta) ** 2) / delta
-    return np.zeros_like(x)
+    return _d_sgn_u(x, delta)
 
 
 def d_sgn_pow(x: Array, a: float, delta: float = 0.0, floor: float = 1e-3) -> Array:
@@ -38,8 +82,4 @@ def d_sgn_pow(x: Array, a: float, delta: float = 0.0, floor: float = 1e-3) -> Ar
     ``|x|^(a-1)`` is unbounded at ``x = 0`` for ``a < 1``; ``|x|`` is floored at ``floor``
     so the derivative stays finite (a documented regularisation used only for ``φ̇``).
     """
-    ax = np.maximum(np.abs(x), floor)
-    out = a * ax ** (a - 1.0) * (np.abs(sgn(x, delta)) if delta > 0 else 1.0)
-    if delta > 0:
-        out = out + np.abs(x) ** a * d_sgn(x, delta)
-    return out
+    return _d_sgn_pow_u(x, a, delta, floor)

@@ -167,15 +167,15 @@ class Loop:
         if not self.alive.any():  # every run faulted in the last period
             return None
         k, q, truth = self.k, self.q, self.truth
-        bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
-        if bad.any():  # the common case, all finite, skips the bookkeeping
+        if np.isfinite(q).all() and np.isfinite(truth["q"]).all():  # the common case
+            q = q.copy()  # as np.where below would: the tick owns its estimate
+        else:
+            bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
             for i in np.nonzero(bad & self.alive)[0]:
                 self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False
             if not self.alive.any():
                 return None
             q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
-        else:
-            q = q.copy()  # as np.where would: the tick owns its estimate
         d_hat, d_hat_dot = self.observer.update(q, self.u_app)
         r = self.refs
         ref = RefSample(r.p[k : k + 1], r.v[k : k + 1], r.a[k : k + 1])

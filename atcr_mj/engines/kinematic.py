@@ -8,9 +8,8 @@ RK4 stages. Optional input saturation (``limits.v_max``, ``limits.w_max``) clips
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
+from numba import njit
 
 from ..control.disturbance import Disturbance
 
@@ -29,6 +28,8 @@ class KinematicPlant:
         self.n = disturbance.n
         self.dt = plant_dt
         self.v_max, self.w_max = v_max, w_max
+        self._hi = np.array([v_max, w_max], dtype=float)  # the saturation of apply()
+        self._lo = -self._hi
         self.t = 0.0
 
     def reset(self, q0: Array) -> None:
@@ -41,50 +42,20 @@ class KinematicPlant:
         return {"q": self.q.copy()}
 
     def apply(self, u_cmd: Array, t: float) -> Array:
-        u = u_cmd.copy()
-        u[:, 0] = np.clip(u[:, 0], -self.v_max, self.v_max)
-        u[:, 1] = np.clip(u[:, 1], -self.w_max, self.w_max)
+        """``v`` and ``ω`` clipped to ``±v_max``, ``±w_max`` (``np.clip``'s floats, in two
+        ufunc calls instead of its wrapper's per column)."""
+        u = np.minimum(np.maximum(u_cmd, self._lo), self._hi)
         self.u = u
         return u.copy()
 
     BLOCK = 4096  # stage rows × runs of the RK4 stage disturbances evaluated at once
 
     def advance(self, h: float) -> None:
-        """``h / plant_dt`` RK4 steps of ``q̇ = [v cos θ, v sin θ, ω] + d_v(t)``, ``u`` held.
-
-        The right-hand side's θ row, ``ω + d_θ``, does not depend on the state, so the θ of
-        every stage of every step follows from the stage disturbances alone (each step adds
-        ``dt/6 (k₁ + 2k₂ + 2k₃ + k₄)``, summed in order by ``np.add.accumulate``); the
-        ``cos``/``sin`` of all the stages are then one call each, and the x, y steps are
-        accumulated the same way. Each entry is the same float expression, evaluated in the
-        same order, as stepping stage by stage (``ω · 1 = ω`` exactly), so the result is bit
-        for bit that of the per-stage loop — in a fixed number of numpy calls per period.
-        """
+        """``h / plant_dt`` RK4 steps of ``q̇ = [v cos θ, v sin θ, ω] + d_v(t)``, ``u`` held,
+        by :func:`_rk4` with the ``2·steps + 1`` stage disturbances of the period."""
         steps = int(round(h / self.dt))
-        dt = h / steps
-        q = self.q
-        ds = self._stage_disturbance(h, steps)[_stage_rows(steps)]  # (4, S, N, 3)
-        v, w = self.u[:, 0], self.u[:, 1]
-        half, sixth = 0.5 * dt, dt / 6.0
-        kth = w + ds[..., 2]  # θ rates of the four stages (stages 2 and 3 share d)
-        th = np.empty((steps + 1, len(q)))  # θ at the start of each step, then the end
-        th[0] = q[:, 2]
-        th[1:] = sixth * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3])
-        th = np.add.accumulate(th, axis=0)
-        base = th[:-1]
-        stage_th = np.empty_like(kth)  # θ at which each stage evaluates the right-hand side
-        stage_th[0] = base
-        stage_th[1:] = base + _stage_steps(half, dt) * kth[:3]
-        k = np.empty(kth.shape + (2,))
-        k[..., 0] = v * np.cos(stage_th) + ds[..., 0]
-        k[..., 1] = v * np.sin(stage_th) + ds[..., 1]
-        xy = np.empty((steps + 1, len(q), 2))
-        xy[0] = q[:, :2]
-        xy[1:] = sixth * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
-        out = np.empty_like(q)
-        out[:, :2] = np.add.accumulate(xy, axis=0)[-1]
-        out[:, 2] = th[-1]
-        self.q, self.t = out, self.t + h
+        self.q = _rk4(self.q, self.u, self._stage_disturbance(h, steps), steps, h / steps)
+        self.t = self.t + h
 
     def _stage_disturbance(self, h: float, steps: int) -> Array:
         """``d_v`` at the ``2·steps + 1`` RK4 stage times of the period from ``self.t``,
@@ -121,24 +92,33 @@ class KinematicPlant:
         return {}
 
     def fault(self) -> list[str | None]:
+        if np.isfinite(self.q).all():  # the common case: no per-run list to build
+            return [None] * self.n
         ok = np.isfinite(self.q).all(axis=1)
         return [None if f else "non-finite state" for f in ok]
 
 
-@functools.lru_cache(maxsize=8)
-def _stage_rows(steps: int) -> Array:
-    """Rows of the ``2·steps + 1`` stage disturbances each RK4 stage of each step uses,
-    ``(4, steps)``: ``2j``, ``2j + 1`` (twice, the midpoint) and ``2j + 2`` (read-only)."""
-    j2 = 2 * np.arange(steps)
-    out = np.stack([j2, j2 + 1, j2 + 1, j2 + 2])
-    out.flags.writeable = False
-    return out
-
-
-@functools.lru_cache(maxsize=8)
-def _stage_steps(half: float, dt: float) -> Array:
-    """The offsets of RK4 stages 2–4 from the step's θ per unit rate, ``½dt, ½dt, dt``,
-    shaped ``(3, 1, 1)`` (read-only)."""
-    out = np.array([half, half, dt])[:, None, None]
-    out.flags.writeable = False
+@njit(cache=True)
+def _rk4(q: Array, u: Array, ds: Array, steps: int, dt: float) -> Array:
+    """``steps`` RK4 steps of each run from ``q`` (N, 3) under ``u`` (N, 2); stage ``j`` of a
+    step at ``t_k + (j/2) dt`` uses ``ds[2k + j]`` (the midpoint's two stages share one)."""
+    half, sixth = 0.5 * dt, dt / 6.0
+    out = np.empty_like(q)
+    for i in range(q.shape[0]):
+        x, y, th = q[i, 0], q[i, 1], q[i, 2]
+        v, w = u[i, 0], u[i, 1]
+        for k in range(steps):
+            d1, d2, d3 = ds[2 * k, i], ds[2 * k + 1, i], ds[2 * k + 2, i]
+            # θ's rate ω + d_θ does not depend on the state: the stages' θ first
+            k1t, k2t, k4t = w + d1[2], w + d2[2], w + d3[2]
+            th2, th4 = th + half * k1t, th + dt * k2t
+            th3 = th + half * k2t
+            k1x, k1y = v * np.cos(th) + d1[0], v * np.sin(th) + d1[1]
+            k2x, k2y = v * np.cos(th2) + d2[0], v * np.sin(th2) + d2[1]
+            k3x, k3y = v * np.cos(th3) + d2[0], v * np.sin(th3) + d2[1]
+            k4x, k4y = v * np.cos(th4) + d3[0], v * np.sin(th4) + d3[1]
+            x = x + sixth * (k1x + 2 * k2x + 2 * k3x + k4x)
+            y = y + sixth * (k1y + 2 * k2y + 2 * k3y + k4y)
+            th = th + sixth * (k1t + 2 * k2t + 2 * k2t + k4t)
+        out[i, 0], out[i, 1], out[i, 2] = x, y, th
     return out
