@@ -85,29 +85,28 @@ class ASMDOB:
         self._a0 = decay(1.0 / cfg.lambda0, h)
         self._a2 = decay(cfg.lambda2, h)
         self._a3 = decay(cfg.lambda3, h)
+        c = cfg  # the kernel's constants in one vector (a numba call costs per argument)
+        self._par = np.array([self.h, c.c1, c.c2, c.alpha1, c.kd, c.lambda1, c.lambda2,
+                              c.lambda3, c.ks, c.delta, self._a0, self._a2, self._a3])
 
     def reset(self, q0: Array) -> None:
+        """The state at ``q0``: ``z = q0``, every other channel 0 (μ of ``σ = 0``). The
+        (N, 3) channels ``z, ζ, d̂, σ, μ, s`` and the held switching term ``(k_s + β̂) sgn(s)``
+        are the rows of one (7, N, 3) array, ``β̂`` and the last heading of one (2, N), which
+        :func:`_update` advances in place."""
         n = q0.shape[0]
-        self.z = q0.astype(float).copy()
-        self.zeta = np.zeros((n, 3))
-        self.d_hat = np.zeros((n, 3))
-        self.beta_hat = np.zeros(n)
-        self.sigma = np.zeros((n, 3))
-        self.mu = np.empty((n, 3))
+        self._vec = np.zeros((7, n, 3))
+        self._row = np.zeros((2, n))
+        self.z, self.zeta, self.d_hat, self.sigma, self.mu, self.s, self._switch = self._vec
+        self.beta_hat, self._theta = self._row
+        self.z[:] = q0
+        self._theta[:] = q0[:, 2]
         c = self.cfg
-        for j in range(3):  # μ(σ = 0), by the same kernel as the update's
-            self.mu[:, j] = _mu(0.0, c.c1, c.c2, c.alpha1, c.kd, c.delta)
-        self.s = np.zeros((n, 3))
-        self._theta = q0[:, 2].astype(float).copy()
+        self.mu[:] = _mu(0.0, c.c1, c.c2, c.alpha1, c.kd, c.delta)  # by the update's kernel
         self._started = False
-        self._switch = np.zeros((n, 3))  # (k_s + β̂) sgn(s) of the last tick
 
     def update(self, q: Array, u_applied: Array) -> tuple[Array, Array]:
-        c = self.cfg
-        d_hat_dot = _update(q, u_applied, self._started, self.h, c.c1, c.c2, c.alpha1, c.kd,
-                            c.lambda1, c.lambda2, c.lambda3, c.ks, c.delta, self._a0,
-                            self._a2, self._a3, self.z, self.zeta, self.d_hat, self.beta_hat,
-                            self.sigma, self.mu, self.s, self._theta, self._switch)
+        d_hat_dot = _update(q, u_applied, self._started, self._par, self._vec, self._row)
         self._started = True
         return self.d_hat.copy(), d_hat_dot
 
@@ -119,9 +118,15 @@ def _mu(sigma: float, c1: float, c2: float, alpha1: float, kd: float, delta: flo
 
 
 @njit(cache=True)
-def _update(q, u, started, h, c1, c2, alpha1, kd, l1, l2, l3, ks, delta, a0, a2, a3,
-            z, zeta, d_hat, beta_hat, sigma_prev, mu, s, theta, switch):  # noqa: ANN001
-    """One update of every run, the state arrays advanced in place; returns ``d̂̇``."""
+def _update(q, u, started, par, vec, row):  # noqa: ANN001
+    """One update of every run with the constants ``par`` (``ASMDOB._par``), the state
+    ``vec`` (7, N, 3) and ``row`` (2, N) (see :meth:`ASMDOB.reset`) advanced in place;
+    returns ``d̂̇`` (N, 3)."""
+    h, c1, c2, alpha1, kd, l1, l2 = par[0], par[1], par[2], par[3], par[4], par[5], par[6]
+    l3, ks, delta, a0, a2, a3 = par[7], par[8], par[9], par[10], par[11], par[12]
+    z, zeta, d_hat, sigma_prev, mu, s, switch = vec[0], vec[1], vec[2], vec[3], vec[4], \
+        vec[5], vec[6]
+    beta_hat, theta = row[0], row[1]
     n = q.shape[0]
     d_hat_dot = np.empty((n, 3))
     for i in range(n):

@@ -103,15 +103,15 @@ def shape_1(m0: float, m1: float, md0: float, md1: float, phi_prev: float, phi_f
 
 
 @njit(cache=True)
-def _shape_batch(m: Array, m_dot: Array, phi: Array, phi_f: Array, first: bool,
-                 analytic: bool, m_min2: float, tau: float, a: float) -> Array:
-    """:func:`shape_1` per run; updates ``phi``, ``phi_f`` in place, returns ``(3, N)``."""
+def _shape_batch(m: Array, m_dot: Array, state: Array, par: Array, first: bool) -> Array:
+    """:func:`shape_1` per run with the constants ``par`` (:attr:`HeadingShaper.params`);
+    updates ``state = [φ, φ_f]`` (2, N) in place and returns ``[v, φ, φ̇]`` ``(3, N)``."""
     out = np.empty((3, m.shape[0]))
     for i in range(m.shape[0]):
-        v, ph, pd, pf = shape_1(m[i, 0], m[i, 1], m_dot[i, 0], m_dot[i, 1], phi[i], phi_f[i],
-                                first, analytic, m_min2, tau, a)
+        v, ph, pd, pf = shape_1(m[i, 0], m[i, 1], m_dot[i, 0], m_dot[i, 1], state[0, i],
+                                state[1, i], first, par[0] != 0, par[1], par[2], par[3])
         out[0, i], out[1, i], out[2, i] = v, ph, pd
-        phi[i], phi_f[i] = ph, pf
+        state[0, i], state[1, i] = ph, pf
     return out
 
 
@@ -123,15 +123,17 @@ class HeadingShaper:
             raise ValueError(f"phi_dot must be one of {PHI_DOT_MODES}, got {mode!r}")
         self.h, self.mode, self.tau, self.m_min = h, mode, tau, m_min
         self._a = float(np.exp(-h / tau))
-        self.m_min2 = m_min**2
+        # shape_1's constants, one vector for the kernels: [analytic?, m_min², τ, e^{−h/τ}]
+        self.params = np.array([float(mode == "analytic"), m_min**2, tau, self._a])
 
     def reset(self, q0: Array) -> None:
-        self.phi = q0[:, 2].astype(float).copy()
-        self.phi_f = self.phi.copy()
+        """Hold ``φ = φ_f = θ(0)``; ``state`` is ``[φ, φ_f]`` (2, N), ``phi``/``phi_f`` its rows."""
+        self.state = np.empty((2, q0.shape[0]))
+        self.state[:] = q0[:, 2]
+        self.phi, self.phi_f = self.state
         self._first = True
 
     def __call__(self, m: Array, m_dot: Array) -> tuple[Array, Array, Array]:
-        out = _shape_batch(m, m_dot, self.phi, self.phi_f, self._first,
-                           self.mode == "analytic", self.m_min2, self.tau, self._a)
+        out = _shape_batch(m, m_dot, self.state, self.params, self._first)
         self._first = False
         return out[0], out[1], out[2]

@@ -153,18 +153,29 @@ def planar_1(e, c, j, rv, ra, dh, dhd, ed_in, has_ed, k1, k2, k3, p, delta, floo
     return m, m_dot, eta, Lam, Phi, r, margin, viol, clip
 
 
+# The law's constants in one float64 vector (a numba call costs ~0.1 µs per argument):
+# [k1 (x, y, θ), k2 (x, y, θ), k3 (x, y, θ), ε (x, y, θ), p, δ, eta_floor, barrier, r_max]
+_K1, _K2, _K3, _EPS, _P, _DELTA, _FLOOR, _BARRIER, _RMAX = 0, 3, 6, 9, 12, 13, 14, 15, 16
+
+
+@njit(cache=True, inline="always")
+def _planar_axis(e, c, j, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
+    """:func:`planar_1` on axis ``j`` with the constants of ``law``."""
+    return planar_1(e, c, j, rv, ra, dh, dhd, ed, has_ed, law[_K1 + j], law[_K2 + j],
+                    law[_K3 + j], law[_P], law[_DELTA], law[_FLOOR], law[_BARRIER] != 0,
+                    law[_EPS + j], law[_RMAX])
+
+
 @njit(cache=True)
-def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, k1, k2, k3, p, delta, floor, barrier,
-                  eps, r_max):  # noqa: ANN001
+def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
     """:func:`planar_1` over the runs and axes: ``(9, N, 2)`` (see :meth:`PPC.planar`)."""
     n = e_xy.shape[0]
     out = np.empty((9, n, 2))
     for i in range(n):
         ir = i if rv.shape[0] > 1 else 0
         for j in range(2):
-            o = planar_1(e_xy[i, j], c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j],
-                         ed[i if has_ed else 0, j], has_ed, k1[j], k2[j], k3[j], p, delta,
-                         floor, barrier, eps[j], r_max)
+            o = _planar_axis(e_xy[i, j], c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j],
+                             ed[i if has_ed else 0, j], has_ed, law)
             out[0, i, j], out[1, i, j], out[2, i, j], out[3, i, j] = o[0], o[1], o[2], o[3]
             out[4, i, j], out[5, i, j], out[6, i, j] = o[4], o[5], o[6]
             out[7, i, j], out[8, i, j] = o[7], o[8]
@@ -172,38 +183,38 @@ def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, k1, k2, k3, p, delta, fl
 
 
 @njit(cache=True)
-def _tick(q, c, rp, rv, ra, dh, dhd, u_prev, has_prev, k1, k2, k3, p, delta, floor, barrier,
-          eps, r_max, phi_s, phi_f, first, analytic, m_min2, tau, a):  # noqa: ANN001
-    """One control tick of every run (see :meth:`PPC.__call__`); updates the shaper's
-    ``phi_s``, ``phi_f`` in place and returns ``u, e, φ, φ̇, m``."""
+def _tick(q, c, rp, rv, ra, dh, dhd, u_prev, has_prev, law, shaper, sh_par, first
+          ):  # noqa: ANN001
+    """One control tick of every run (see :meth:`PPC.__call__`): updates the shaper's state
+    ``shaper = [φ, φ_f]`` (2, N) in place and returns ``[u (2), e (3), φ, φ̇, m (2)]`` per
+    run, ``(N, 9)``."""
     n = q.shape[0]
-    u, e, m = np.empty((n, 2)), np.empty((n, 3)), np.empty((n, 2))
-    phi, phi_dot = np.empty(n), np.empty(n)
+    out = np.empty((n, 9))
+    p, delta, r_max = law[_P], law[_DELTA], law[_RMAX]
     for i in range(n):
         ir = i if rp.shape[0] > 1 else 0
         mj, mdj = np.empty(2), np.empty(2)
         for j in range(2):
-            e[i, j] = q[i, j] - rp[ir, j]
+            e = q[i, j] - rp[ir, j]
             ed = error_rate_1(q[i, 2], u_prev[i if has_prev else 0, 0], dh[i, j], rv[ir, j],
                               j) if has_prev else 0.0
-            o = planar_1(e[i, j], c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j], ed,
-                         has_prev, k1[j], k2[j], k3[j], p, delta, floor, barrier, eps[j],
-                         r_max)
-            mj[j], mdj[j] = o[0], o[1]
-        v, ph, pd, pf = shape_1(mj[0], mj[1], mdj[0], mdj[1], phi_s[i], phi_f[i], first,
-                                analytic, m_min2, tau, a)
-        phi_s[i], phi_f[i] = ph, pf
-        e[i, 2] = wrap_1(q[i, 2] - ph)
-        eta3, Lam3, Phi3, r3, _, _, _ = transform_1(e[i, 2], c[3, 2], c[4, 2], c[5, 2], r_max)
-        H3 = _H(eta3, k1[2], k2[2], k3[2], p, delta)
-        if barrier:
-            er3 = eps[2] * c[0, 2]
+            o = _planar_axis(e, c, j, rv[ir, j], ra[ir, j], dh[i, j], dhd[i, j], ed,
+                             has_prev, law)
+            out[i, 2 + j], mj[j], mdj[j] = e, o[0], o[1]
+        v, ph, pd, pf = shape_1(mj[0], mj[1], mdj[0], mdj[1], shaper[0, i], shaper[1, i],
+                                first, sh_par[0] != 0, sh_par[1], sh_par[2], sh_par[3])
+        shaper[0, i], shaper[1, i] = ph, pf
+        e3 = wrap_1(q[i, 2] - ph)
+        eta3, Lam3, Phi3, r3, _, _, _ = transform_1(e3, c[3, 2], c[4, 2], c[5, 2], r_max)
+        H3 = _H(eta3, law[_K1 + 2], law[_K2 + 2], law[_K3 + 2], p, delta)
+        if law[_BARRIER] != 0:
+            er3 = law[_EPS + 2] * c[0, 2]
             w = pd - dh[i, 2] + c[1, 2] * (r3 * er3) / c[0, 2] - er3 * H3
         else:  # eq. (34)
             w = pd - dh[i, 2] + (-Phi3 - H3) / Lam3
-        u[i, 0], u[i, 1] = v, w
-        phi[i], phi_dot[i], m[i, 0], m[i, 1] = ph, pd, mj[0], mj[1]
-    return u, e, phi, phi_dot, m
+        out[i, 0], out[i, 1], out[i, 4], out[i, 5], out[i, 6] = v, w, e3, ph, pd
+        out[i, 7], out[i, 8] = mj[0], mj[1]
+    return out
 
 
 _NO_RATE = np.zeros((1, 2))
@@ -223,8 +234,8 @@ class PPC:
         self.k1 = np.array([c.k1, c.k1, c.k1_theta or c.k1])
         self.k2 = np.array([c.k2, c.k2, c.k2_theta or c.k2])
         self.k3 = np.array([c.k3, c.k3, c.k3_theta])
-        self._law = (self.k1, self.k2, self.k3, c.p, c.delta, c.eta_floor, c.form == "barrier",
-                     funnel.eps, funnel.r_max)
+        self._law = np.concatenate([self.k1, self.k2, self.k3, funnel.eps, [
+            c.p, c.delta, c.eta_floor, float(c.form == "barrier"), funnel.r_max]])
 
     def reset(self, q0: Array) -> None:
         self.shaper.reset(q0)
@@ -243,7 +254,7 @@ class PPC:
         cs = self.funnel.consts(t)
         has = e_dot is not None
         o = _planar_batch(e_xy, cs, ref.v, ref.a, d_hat, d_hat_dot,
-                          e_dot if e_dot is not None else _NO_RATE, has, *self._law)
+                          e_dot if e_dot is not None else _NO_RATE, has, self._law)
         fs = FunnelState(cs[0, :2], cs[1, :2], o[2], o[3], o[4], o[5], o[6], o[7] != 0,
                          o[8] != 0)
         return o[0], o[1], fs
@@ -251,12 +262,11 @@ class PPC:
     def __call__(
         self, t: float, q: Array, ref: RefSample, d_hat: Array, d_hat_dot: Array
     ) -> ControlOutput:
-        sh = self.shaper
-        has = self.u_prev is not None
-        u, e, phi, phi_dot, m = _tick(
-            q, self.funnel.consts(t), ref.p, ref.v, ref.a, d_hat, d_hat_dot,
-            self.u_prev if self.u_prev is not None else _NO_RATE, has, *self._law,
-            sh.phi, sh.phi_f, sh._first, sh.mode == "analytic", sh.m_min2, sh.tau, sh._a)
+        sh, u_prev = self.shaper, self.u_prev
+        out = _tick(q, self.funnel.consts(t), ref.p, ref.v, ref.a, d_hat, d_hat_dot,
+                    _NO_RATE if u_prev is None else u_prev, u_prev is not None, self._law,
+                    sh.state, sh.params, sh._first)
         sh._first = False
+        u = out[:, :2]
         self.u_prev = u.copy()
-        return ControlOutput(u, e, phi, phi_dot, m)
+        return ControlOutput(u, out[:, 2:5], out[:, 5], out[:, 6], out[:, 7:])
