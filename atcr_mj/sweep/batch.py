@@ -8,6 +8,8 @@
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import time
 from collections.abc import Iterator
 
@@ -60,9 +62,25 @@ def metrics_of(cfgs: list[ScenarioConfig], results: list) -> list[dict]:
     return out
 
 
+def release_freed_memory() -> None:
+    """Return the free pages of glibc's heap to the OS (``malloc_trim(0)``; no-op elsewhere).
+
+    Each row's ``MjSpec`` compile mallocs and frees a ~28 MB ``MjData`` (its 15 MB arena)
+    inside the brk heap, and small live blocks land between those holes: without a trim the
+    free-but-resident pages grow the RSS with the rows while glibc's in-use bytes stay flat
+    (400 rows of 20 s, 25 a chunk: 249 → 600 MB between chunks; trimmed 165 → 180 MB)."""
+    try:
+        ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to trim
+        pass
+
+
 def run_chunks(chunks: list[list[Row]], nthread: int = 1
                ) -> Iterator[tuple[list[Row], list[dict]]]:
     """Run ``chunks`` one after the other with ``nthread`` MuJoCo threads each, yielding
-    ``(chunk, metrics)`` as each finishes (a :data:`~atcr_mj.sweep.plan.RunChunks`)."""
+    ``(chunk, metrics)`` as each finishes (a :data:`~atcr_mj.sweep.plan.RunChunks`); the
+    chunk's freed memory goes back to the OS before the next one (RSS flat with the rows)."""
     for ch in chunks:
-        yield ch, run_chunk([r.cfg for r in ch], nthread)
+        metrics = run_chunk([r.cfg for r in ch], nthread)
+        release_freed_memory()  # the chunk's traces, models and batch are freed by now
+        yield ch, metrics
