@@ -55,10 +55,10 @@ def d_sgn_pow_1(x: float, a: float, delta: float, floor: float) -> float:
 
 _F2, _F3, _F4 = "float64(float64, float64)", "float64(float64, float64, float64)", \
     "float64(float64, float64, float64, float64)"
-_sgn_u = vectorize([_F2], cache=True)(sgn_1.py_func)
-_sgn_pow_u = vectorize([_F3], cache=True)(sgn_pow_1.py_func)
-_d_sgn_u = vectorize([_F2], cache=True)(d_sgn_1.py_func)
-_d_sgn_pow_u = vectorize([_F4], cache=True)(d_sgn_pow_1.py_func)
+_sgn_u = vectorize([_F2], cache=True)(sgn_1.py_func).ufunc
+_sgn_pow_u = vectorize([_F3], cache=True)(sgn_pow_1.py_func).ufunc
+_d_sgn_u = vectorize([_F2], cache=True)(d_sgn_1.py_func).ufunc
+_d_sgn_pow_u = vectorize([_F4], cache=True)(d_sgn_pow_1.py_func).ufunc
 
 
 def sgn(x: Array, delta: float = 0.0) -> Array:

@@ -283,9 +283,10 @@ def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, 
         plant.advance(h / m)
         d_sum += plant.d_true(float(ts[j]))
         msgs = plant.fault()
-        for i in np.nonzero(alive)[0]:
-            if msgs[i] is not None:
-                faults[i], length[i], alive[i] = msgs[i], k + 1, False
+        if msgs.count(None) != len(msgs):  # the common case, no fault, skips the scan
+            for i in np.nonzero(alive)[0]:
+                if msgs[i] is not None:
+                    faults[i], length[i], alive[i] = msgs[i], k + 1, False
         truth = plant.truth()
         q = sensing.update(k * m + j + 1, truth)
         if j < m - 1:
