@@ -12,7 +12,9 @@ All functions take batched arrays with a leading axis ``N``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
+
+from .compiled import ufunc_of
 
 Array = np.ndarray
 
@@ -23,14 +25,9 @@ def wrap_1(a: float) -> float:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-# the numpy ufunc numba builds from the kernel (``.ufunc``: called without the DUFunc's
-# Python-level dispatch, 0.23 µs against 0.85 µs at N = 1)
-_wrap_u = vectorize(["float64(float64)"], cache=True)(wrap_1.py_func).ufunc
-
-
 def wrap_angle(a: Array | float) -> Array:
-    """Wrap angles to ``[-π, π)``."""
-    return _wrap_u(a)
+    """Wrap angles to ``[-π, π)`` (the ufunc of :func:`wrap_1`)."""
+    return ufunc_of(wrap_1, "float64(float64)")(a)
 
 
 def yaw_quat(yaw: float) -> list[float]:

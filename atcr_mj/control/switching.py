@@ -9,13 +9,15 @@ default everywhere) is the paper's exact form.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
+
+from .compiled import ufunc_of
 
 Array = np.ndarray
 
 # One implementation per law: the scalar kernels below (``*_1``) are what compiled callers
-# (the PPC tick, the ASMDOB update) inline; the array functions are numpy ufuncs built from
-# the same Python source by ``numba.vectorize`` (no numpy twin).
+# (the PPC tick, the ASMDOB update) inline; the array functions are their numpy ufuncs
+# (:func:`~atcr_mj.control.compiled.ufunc_of`: no numpy twin).
 
 
 @njit(cache=True, inline="always")
@@ -55,25 +57,21 @@ def d_sgn_pow_1(x: float, a: float, delta: float, floor: float) -> float:
 
 _F2, _F3, _F4 = "float64(float64, float64)", "float64(float64, float64, float64)", \
     "float64(float64, float64, float64, float64)"
-_sgn_u = vectorize([_F2], cache=True)(sgn_1.py_func).ufunc
-_sgn_pow_u = vectorize([_F3], cache=True)(sgn_pow_1.py_func).ufunc
-_d_sgn_u = vectorize([_F2], cache=True)(d_sgn_1.py_func).ufunc
-_d_sgn_pow_u = vectorize([_F4], cache=True)(d_sgn_pow_1.py_func).ufunc
 
 
 def sgn(x: Array, delta: float = 0.0) -> Array:
     """``sign(x)``, or ``tanh(x/δ)`` with a boundary layer ``δ > 0``."""
-    return _sgn_u(x, delta)
+    return ufunc_of(sgn_1, _F2)(x, delta)
 
 
 def sgn_pow(x: Array, a: float, delta: float = 0.0) -> Array:
     """``sgn^a(x) = |x|^a sgn(x)`` (with the same optional boundary layer)."""
-    return _sgn_pow_u(x, a, delta)
+    return ufunc_of(sgn_pow_1, _F3)(x, a, delta)
 
 
 def d_sgn(x: Array, delta: float = 0.0) -> Array:
     """Derivative of :func:`sgn` with respect to ``x`` (0 a.e. for the exact sign)."""
-    return _d_sgn_u(x, delta)
+    return ufunc_of(d_sgn_1, _F2)(x, delta)
 
 
 def d_sgn_pow(x: Array, a: float, delta: float = 0.0, floor: float = 1e-3) -> Array:
@@ -82,4 +80,4 @@ def d_sgn_pow(x: Array, a: float, delta: float = 0.0, floor: float = 1e-3) -> Ar
     ``|x|^(a-1)`` is unbounded at ``x = 0`` for ``a < 1``; ``|x|`` is floored at ``floor``
     so the derivative stays finite (a documented regularisation used only for ``φ̇``).
     """
-    return _d_sgn_pow_u(x, a, delta, floor)
+    return ufunc_of(d_sgn_pow_1, _F4)(x, a, delta, floor)
