@@ -118,17 +118,22 @@ def test_bench_circle_trace_for_the_render_rate():
     assert not hasattr(video, "circle_trace") and not hasattr(video, "measure_render_fps")
 
 
-# --- the speed-ups of issue 15 keep every float: blocked forms against the plain formulas
+# --- the speed-ups of issue 15 keep every float: blocked/compiled forms against the plain formulas
 
 
 def _plain_predict(s, P, v, g, h, var):
-    """The EKF prediction entry by entry (the formulas of atcr_mj.sensing.ekf, unfused)."""
+    """The EKF prediction entry by entry (the formulas of atcr_mj.sensing.ekf), in numpy on
+    the component-major ``s`` (4, N), ``P`` (4, 4, N), with ``cos``/``sin`` from ``math``
+    (the C library's, as the compiled kernel's)."""
+    import math
+
     import numpy as np
 
     qv2, ql2, qw2, qb2 = var
     w = g - s[3]
     phi = s[2] + (0.5 * h) * w
-    c, sn = np.cos(phi), np.sin(phi)
+    c = np.array([math.cos(x) for x in phi])
+    sn = np.array([math.sin(x) for x in phi])
     hvc, hvs = h * v * c, h * v * sn
     s_new = np.stack([s[0] + hvc, s[1] + hvs, s[2] + h * w, s[3]])
     e03, e13 = (0.5 * h) * hvs, (-0.5 * h) * hvc
@@ -155,22 +160,78 @@ def _plain_predict(s, P, v, g, h, var):
     return s_new, Pn
 
 
-def test_ekf_predict_blocked_equals_the_entrywise_formulas_bit_for_bit():
+def test_ekf_predict_kernel_equals_the_entrywise_formulas_bit_for_bit():
     import numpy as np
 
     from atcr_mj.sensing.ekf import predict
 
     rng = np.random.default_rng(3)
-    for n in (1, 5):
+    for n in (1, 50):  # 50: a one-ulp change of one term shows in ~20 % of the rows
         for h in (0.01, 0.002):
-            s = rng.normal(size=(4, n))
-            A = rng.normal(size=(4, 4, n))
-            P = A + A.transpose(1, 0, 2)
-            v, g = rng.normal(size=n), rng.normal(size=n)
-            var = (0.02, 0.003, 0.011, 1e-4)
-            got, want = predict(s, P, v, g, h, var), _plain_predict(s, P, v, g, h, var)
-            assert got[0].tobytes() == want[0].tobytes()
-            assert got[1].tobytes() == want[1].tobytes()
+            # P of the size of Q (1e-5..1e-3), so that no term of Q is lost in P's rounding
+            for scale in (1.0, 1e-5):
+                s = rng.normal(size=(4, n))
+                A = scale * rng.normal(size=(4, 4, n))
+                P = A + A.transpose(1, 0, 2)
+                v, g = 2 * rng.normal(size=n), rng.normal(size=n)
+                var = (0.02, 0.003, 0.011, 1e-4)
+                got = predict(s.T, P.transpose(2, 0, 1), v, g, h, var)
+                want = _plain_predict(s, P, v, g, h, var)
+                assert got[0].tobytes() == want[0].T.tobytes()
+                assert got[1].tobytes() == want[1].transpose(2, 0, 1).tobytes()  # C order
+
+
+def _plain_pose_update(s, P, z, r):
+    """The Kalman update entry by entry in numpy (``s`` (N, 4), ``P`` (N, 4, 4), ``z``
+    (N, 3)): S⁻¹ by adjugate / determinant, Joseph form, every sum in index order."""
+    import numpy as np
+
+    from atcr_mj.control.kinematics import wrap_angle
+
+    S = P[:, :3, :3].copy()
+    for i in range(3):
+        S[:, i, i] += r[i]
+    (a, b, c), (d, e, f), (g, h, i) = S.transpose(1, 2, 0)
+    A_, B_, C_ = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A_ + b * B_ + c * C_
+    adj = [[A_, c * h - b * i, b * f - c * e], [B_, a * i - c * g, c * d - a * f],
+           [C_, b * g - a * h, a * e - b * d]]
+    Si = [[adj[j][m] / det for m in range(3)] for j in range(3)]
+    K = [[P[:, q, 0] * Si[0][m] + P[:, q, 1] * Si[1][m] + P[:, q, 2] * Si[2][m]
+          for m in range(3)] for q in range(4)]
+    y = [z[:, 0] - s[:, 0], z[:, 1] - s[:, 1], wrap_angle(z[:, 2] - s[:, 2])]
+    s_new = np.stack([s[:, q] + K[q][0] * y[0] + K[q][1] * y[1] + K[q][2] * y[2]
+                      for q in range(4)], axis=1)
+    one = np.ones(len(s))
+    A = [[(-K[q][m] + 1.0 if q == m else -K[q][m]) if m < 3 else (one if q == 3 else 0 * one)
+          for m in range(4)] for q in range(4)]
+    AP = [[A[q][0] * P[:, 0, m] + A[q][1] * P[:, 1, m] + A[q][2] * P[:, 2, m]
+           + A[q][3] * P[:, 3, m] for m in range(4)] for q in range(4)]
+    Pn = [[(AP[q][0] * A[m][0] + AP[q][1] * A[m][1] + AP[q][2] * A[m][2] + AP[q][3] * A[m][3])
+           + ((K[q][0] * r[0]) * K[m][0] + (K[q][1] * r[1]) * K[m][1]
+              + (K[q][2] * r[2]) * K[m][2]) for m in range(4)] for q in range(4)]
+    out = np.stack([np.stack([0.5 * (Pn[q][m] + Pn[m][q]) for m in range(4)], axis=1)
+                    for q in range(4)], axis=1)
+    return s_new, out
+
+
+def test_ekf_update_kernel_equals_the_entrywise_formulas_bit_for_bit():
+    import numpy as np
+
+    from atcr_mj.sensing.ekf import pose_update
+
+    rng = np.random.default_rng(4)
+    r = np.array([4e-4, 4e-4, 3e-4])
+    for n in (1, 50):
+        s = rng.normal(size=(n, 4))
+        B = 0.03 * rng.normal(size=(n, 4, 4))
+        P = B @ B.transpose(0, 2, 1) + 1e-4 * np.eye(4)
+        z = s[:, :3] + 0.05 * rng.normal(size=(n, 3))
+        z[:, 2] += 6.0  # a heading innovation that wraps
+        got, want = pose_update(s, P, z, r), _plain_pose_update(s, P, z, r)
+        assert got[0].tobytes() == want[0].tobytes()
+        assert got[1].tobytes() == want[1].tobytes()
+        assert abs(got[0][:, 2] - s[:, 2]).max() < 0.5  # the innovation was wrapped
 
 
 def test_kinematic_rk4_in_blocks_equals_stage_by_stage_bit_for_bit():

@@ -33,10 +33,10 @@ input Jacobians ``G_v = h [cos φ, sin φ, 0, 0]``, ``G_lat = h [−sin φ, cos 
     s⁺ = f(s, v, g),       P⁺ = F P Fᵀ + Q.
 
 ``F P Fᵀ`` is formed by the row operations of ``F`` (applied to the rows of ``P``, then to the
-columns of ``F P``) and ``Q`` entry by entry. The arrays are stored component-major
-(``P[i, j]`` is a contiguous ``(N,)`` row), so a tick is a fixed number of elementwise numpy
-calls whatever ``N``, and each simulation's arithmetic is independent of the others (bit-
-identical batches; a NaN row stays in its row).
+columns of ``F P``) and ``Q`` entry by entry, as scalar arithmetic per simulation in a numba
+kernel (:func:`_predict_1`): each simulation's floats are independent of the others and of
+``N`` (bit-identical batches; a NaN row stays in its row). ``cos``/``sin`` are the C
+library's (README, deviation 12: compiled floats).
 
 Update with a pose fix
 ----------------------
@@ -66,137 +66,182 @@ buffer of the last ``M = D + 2`` ticks — the posterior ``(s_j, P_j)`` and the 
 
 With a linear model this equals the filter that had received the fix on time (the
 information is used at the instant it describes); here it is exact up to linearisation
-about the re-propagated trajectory. The cost is ``D`` extra predictions per fix,
-vectorised over ``N`` (all simulations share ``h`` and the fix schedule). A fix older than the
-buffer is dropped (counted in :attr:`PoseEKF.dropped`); with ``M = D + 2`` this cannot happen
-for fixes that arrive on schedule.
+about the re-propagated trajectory. The cost is ``D`` extra predictions per fix, in
+the same kernel call as the update (all simulations share ``h`` and the fix schedule). A fix
+older than the buffer is dropped (counted in :attr:`PoseEKF.dropped`); with ``M = D + 2`` this
+cannot happen for fixes that arrive on schedule.
 """
 
 from __future__ import annotations
 
-import functools
+import math
 
 import numpy as np
+from numba import njit
 
-from ..control.kinematics import wrap_angle
+from ..control.kinematics import wrap_1
 
 Array = np.ndarray
 
-
-def _bmm(A: Array, B: Array) -> Array:
-    """Batched ``A @ B`` in component-major layout (``A`` (i, j, N), ``B`` (j, l, N)): explicit
-    sums over ``j`` in a fixed order, so each simulation's arithmetic is independent of N."""
-    out = A[:, 0, None, :] * B[None, 0, :, :]
-    for j in range(1, A.shape[1]):
-        out = out + A[:, j, None, :] * B[None, j, :, :]
-    return out
+# slots of the constants array of :func:`consts` (one float64 array: one kernel argument)
+_H, _HALF_H, _MHALF_H, _ALPHA, _KW, _HQL2, _QV2, _QV2_ALPHA, _QW2H, _QB2H, _R = range(11)
 
 
-def inv3(S: Array) -> Array:
-    """Closed-form inverse of 3×3 matrices in component-major layout ``(3, 3, N)``."""
-    a, b, c = S[0]
-    d, e, f = S[1]
-    g, h, i = S[2]
-    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * A + b * B + c * C
-    adj = np.array([[A, c * h - b * i, b * f - c * e],
-                    [B, a * i - c * g, c * d - a * f],
-                    [C, b * g - a * h, a * e - b * d]])
-    return adj / det
+def consts(h: float, var_rates: tuple[float, float, float, float],
+           r_diag: tuple[float, float, float] | Array = (1.0, 1.0, 1.0)) -> Array:
+    """The kernels' constants as one array (built once per filter): ``h``, ``½h``, ``−½h``,
+    ``α = ¼ σ_ω² h²``, ``½ σ_ω² h``, ``h q_lat²``, ``q_v²``, ``q_v² − α``, ``σ_ω² h``,
+    ``q_b² h`` and ``R``'s diagonal. ``var_rates = (q_v², q_lat², σ_ω², q_b²)``. Each is
+    the same IEEE expression as in the entry-by-entry formulas of :func:`_predict_1`."""
+    qv2, ql2, qw2, qb2 = var_rates
+    alpha = 0.25 * qw2 * h * h
+    return np.array([h, 0.5 * h, -0.5 * h, alpha, 0.5 * qw2 * h, h * ql2, qv2, qv2 - alpha,
+                     qw2 * h, qb2 * h, r_diag[0], r_diag[1], r_diag[2]], dtype=float)
 
 
-@functools.lru_cache(maxsize=16)
-def _predict_consts(h: float, qw2: float, qb2: float) -> tuple[Array, Array, Array, Array]:
-    """The constant ``(2, 1)`` columns of :func:`predict`: ``[½h, −½h]``, ``[−1, 1]``,
-    ``[σ_ω² h, q_b² h]`` and ``[−½σ_ω² h, ½σ_ω² h]`` (read-only; built once per filter
-    instead of once per tick)."""
-    k = 0.5 * qw2 * h
-    out = (np.array([[0.5 * h], [-0.5 * h]]), np.array([[-1.0], [1.0]]),
-           np.array([[qw2 * h], [qb2 * h]]), np.array([[-k], [k]]))
-    for a in out:
-        a.flags.writeable = False
-    return out
+@njit(cache=True, inline="always")
+def _predict_1(s0, P0, s1, P1, v, g, c):  # noqa: ANN001
+    """One simulation's prediction ``(s0, P0) → (s1, P1)`` (``(4,)``, ``(4, 4)``, distinct).
+
+    Entry by entry, with ``E₀₂ = −h v sin φ``, ``E₁₂ = h v cos φ`` (``α = ¼ σ_ω² h²``)::
+
+        A = F P:   A₀ⱼ = P₀ⱼ + (E₀₃ P₃ⱼ − hvs P₂ⱼ),  A₁ⱼ = P₁ⱼ + (hvc P₂ⱼ + E₁₃ P₃ⱼ),
+                   A₂ⱼ = P₂ⱼ − h P₃ⱼ,                A₃ⱼ = P₃ⱼ;
+        A Fᵀ:      the same operations on the columns of A;
+        Q₀₀ = h q_lat² + h v² (q_v² cos²φ + α sin²φ),   Q₀₁ = h v² (q_v² − α) cos φ sin φ,
+        Q₁₁ = h q_lat² + h v² (q_v² sin²φ + α cos²φ),   Q₀₂ = ½ σ_ω² h E₀₂,  Q₁₂ = ½ σ_ω² h E₁₂,
+        Q₂₂ = σ_ω² h,                                   Q₃₃ = q_b² h.
+    """
+    h = c[_H]
+    w = g - s0[3]
+    phi = s0[2] + c[_HALF_H] * w
+    cs, sn = math.cos(phi), math.sin(phi)
+    hv = h * v
+    hvc, hvs = hv * cs, hv * sn
+    s1[0] = s0[0] + hvc
+    s1[1] = s0[1] + hvs
+    s1[2] = s0[2] + h * w
+    s1[3] = s0[3]
+    e03, e13 = c[_HALF_H] * hvs, c[_MHALF_H] * hvc
+    for j in range(4):  # rows: A = F P, into P1
+        p2, p3 = P0[2, j], P0[3, j]
+        P1[0, j] = P0[0, j] + (e03 * p3 - hvs * p2)
+        P1[1, j] = P0[1, j] + (hvc * p2 + e13 * p3)
+        P1[2, j] = p2 - h * p3
+        P1[3, j] = p3
+    for i in range(4):  # columns: A Fᵀ, in place
+        a2, a3 = P1[i, 2], P1[i, 3]
+        P1[i, 0] = P1[i, 0] + (e03 * a3 - hvs * a2)
+        P1[i, 1] = P1[i, 1] + (hvc * a2 + e13 * a3)
+        P1[i, 2] = a2 - h * a3
+    v2h = hv * v
+    alpha = c[_ALPHA]
+    P1[0, 0] += c[_HQL2] + v2h * (c[_QV2] * cs * cs + alpha * sn * sn)
+    P1[1, 1] += c[_HQL2] + v2h * (c[_QV2] * sn * sn + alpha * cs * cs)
+    qxy = (c[_QV2_ALPHA] * v2h) * (cs * sn)
+    P1[0, 1] += qxy
+    P1[1, 0] += qxy
+    q02, q12 = -c[_KW] * hvs, c[_KW] * hvc
+    P1[0, 2] += q02
+    P1[2, 0] += q02
+    P1[1, 2] += q12
+    P1[2, 1] += q12
+    P1[2, 2] += c[_QW2H]
+    P1[3, 3] += c[_QB2H]
+
+
+@njit(cache=True, inline="always")
+def _update_1(s, P, z, c, K, A, T):  # noqa: ANN001
+    """One simulation's pose-fix update of ``(s, P)`` in place (``K`` (4, 3), ``A``, ``T``
+    (4, 4): scratch). ``S⁻¹`` = adjugate / determinant; ``K = P Hᵀ S⁻¹``; Joseph form
+    ``(I − K H) P (I − K H)ᵀ + K R Kᵀ``, re-symmetrised; every sum over its index in order."""
+    a, b, cc = P[0, 0] + c[_R], P[0, 1], P[0, 2]
+    d, e, f = P[1, 0], P[1, 1] + c[_R + 1], P[1, 2]
+    g, hh, ii = P[2, 0], P[2, 1], P[2, 2] + c[_R + 2]
+    c0, c1, c2 = e * ii - f * hh, f * g - d * ii, d * hh - e * g
+    det = a * c0 + b * c1 + cc * c2
+    # S⁻¹ into the first three rows / columns of T
+    T[0, 0], T[0, 1], T[0, 2] = c0 / det, (cc * hh - b * ii) / det, (b * f - cc * e) / det
+    T[1, 0], T[1, 1], T[1, 2] = c1 / det, (a * ii - cc * g) / det, (cc * d - a * f) / det
+    T[2, 0], T[2, 1], T[2, 2] = c2 / det, (b * g - a * hh) / det, (a * e - b * d) / det
+    for r in range(4):
+        for m in range(3):
+            K[r, m] = P[r, 0] * T[0, m] + P[r, 1] * T[1, m] + P[r, 2] * T[2, m]
+    y0, y1, y2 = z[0] - s[0], z[1] - s[1], wrap_1(z[2] - s[2])
+    for r in range(4):
+        s[r] = s[r] + K[r, 0] * y0 + K[r, 1] * y1 + K[r, 2] * y2
+        for m in range(3):
+            A[r, m] = -K[r, m] + 1.0 if r == m else -K[r, m]
+        A[r, 3] = 1.0 if r == 3 else 0.0
+    for r in range(4):  # T = A P
+        for m in range(4):
+            T[r, m] = A[r, 0] * P[0, m] + A[r, 1] * P[1, m] + A[r, 2] * P[2, m] \
+                + A[r, 3] * P[3, m]
+    for r in range(4):  # P = T Aᵀ + K R Kᵀ (the full matrix: symmetrised below)
+        for m in range(4):
+            P[r, m] = (T[r, 0] * A[m, 0] + T[r, 1] * A[m, 1] + T[r, 2] * A[m, 2]
+                       + T[r, 3] * A[m, 3]) \
+                + ((K[r, 0] * c[_R]) * K[m, 0] + (K[r, 1] * c[_R + 1]) * K[m, 1]
+                   + (K[r, 2] * c[_R + 2]) * K[m, 2])
+    for r in range(4):  # ½ (P + Pᵀ)
+        P[r, r] = 0.5 * (P[r, r] + P[r, r])
+        for m in range(r + 1, 4):
+            p = 0.5 * (P[r, m] + P[m, r])
+            P[r, m] = p
+            P[m, r] = p
+
+
+@njit(cache=True)
+def _predict_step(S, P, U, src, dst, v, g, c):  # noqa: ANN001
+    """Every simulation's prediction from ring slot ``src`` into slot ``dst`` (``S`` (M, N, 4),
+    ``P`` (M, N, 4, 4)), storing the inputs ``(v, g)`` in ``U[dst]`` (``U`` (M, N, 2))."""
+    for i in range(S.shape[1]):
+        U[dst, i, 0] = v[i]
+        U[dst, i, 1] = g[i]
+        _predict_1(S[src, i], P[src, i], S[dst, i], P[dst, i], v[i], g[i], c)
+
+
+@njit(cache=True, error_model="numpy")
+def _fuse(S, P, U, z, c, k_fix, k_now):  # noqa: ANN001
+    """Every simulation's update with the fix ``z`` (N, 3) at the ring slot of tick ``k_fix``,
+    then the re-propagation ``k_fix + 1 … k_now`` with the buffered inputs (none when
+    ``k_fix = k_now``). ``error_model="numpy"``: a singular ``S`` of a garbage row gives
+    inf/NaN in that row instead of an exception."""
+    M = S.shape[0]
+    K = np.empty((4, 3))
+    A = np.empty((4, 4))
+    T = np.empty((4, 4))
+    for i in range(S.shape[1]):
+        j0 = k_fix % M
+        _update_1(S[j0, i], P[j0, i], z[i], c, K, A, T)
+        for j in range(k_fix + 1, k_now + 1):
+            a, b = (j - 1) % M, j % M
+            _predict_1(S[a, i], P[a, i], S[b, i], P[b, i], U[b, i, 0], U[b, i, 1], c)
 
 
 def predict(s: Array, P: Array, v: Array, g: Array, h: float,
             var_rates: tuple[float, float, float, float]) -> tuple[Array, Array]:
-    """One prediction step ``(s, P) → (f(s, u), F P Fᵀ + Q)``.
-
-    Component-major layout: ``s`` (4, N), ``P`` (4, 4, N), ``v``, ``g`` (N,).
-    ``var_rates = (q_v², q_lat², σ_ω², q_b²)`` are the squared noise densities of the module
-    docstring (``σ_ω² = σ_g² + q_ω²``). With ``E₀₂ = −h v sin φ``, ``E₁₂ = h v cos φ`` the
-    entries of ``Q`` simplify to (``α = ¼ σ_ω² h²``)::
-
-        Q₀₀ = h q_lat² + h v² (q_v² cos²φ + α sin²φ),   Q₀₁ = h v² (q_v² − α) cos φ sin φ,
-        Q₁₁ = h q_lat² + h v² (q_v² sin²φ + α cos²φ),   Q₀₂ = ½ σ_ω² h E₀₂,  Q₁₂ = ½ σ_ω² h E₁₂,
-        Q₂₂ = σ_ω² h,                                   Q₃₃ = q_b² h.
-
-    Why it is written in blocks: at small ``N`` a tick costs one numpy call per operation,
-    whatever the array size, so the x and y rows (and columns) of ``F`` are applied as one
-    ``(2, …)`` operation each, and ``Q`` is added through strided views of the flattened
-    ``P``. Each entry still sees the same IEEE operations in the same order as the
-    entry-by-entry form (only ``a − b = a + (−b)`` and ``a + b = b + a`` are used), so the
-    result is bit for bit that of the formulas above.
-    """
-    qv2, ql2, qw2, qb2 = var_rates
-    n = s.shape[1]
-    w = g - s[3]
-    phi = s[2] + (0.5 * h) * w
-    cs = np.empty((2, n))  # [cos φ, sin φ]
-    np.cos(phi, out=cs[0])
-    np.sin(phi, out=cs[1])
-    hv = h * v
-    hvcs = hv * cs  # [h v cos φ, h v sin φ]
-    s_new = s.copy()
-    s_new[:2] += hvcs
-    s_new[2] += h * w
-    # F = I + E: rows x, y get k3 ⊗ P₃ + k2 ⊗ P₂ with k3 = [E₀₃, E₁₃] = [½h·hvs, −½h·hvc],
-    # k2 = [E₀₂, E₁₂] = [−hvs, hvc]; row θ gets E₂₃ P₃ = −h P₃
-    sc = hvcs[::-1]  # [hvs, hvc]
-    half_pm, minus_plus, q_diag, q_theta = _predict_consts(h, qw2, qb2)
-    k3 = (sc * half_pm)[:, None]
-    k2 = (sc * minus_plus)[:, None]
-    A = P.copy()  # A = F P: row operations
-    A[:2] += k3 * P[3] + k2 * P[2]
-    A[2] -= h * P[3]
-    Pn = A.copy()  # F P Fᵀ = A Fᵀ: the same operations on the columns
-    Pn[:, :2] += k3.transpose(1, 0, 2) * A[:, 3:4] + k2.transpose(1, 0, 2) * A[:, 2:3]
-    Pn[:, 2] -= h * A[:, 3]
-    alpha = 0.25 * qw2 * h * h
-    v2h = hv * v
-    sq = cs * cs  # [cos²φ, sin²φ]
-    flat = Pn.reshape(16, n)  # a view: flat[4 i + j] is P[i, j]
-    flat[0:6:5] += h * ql2 + v2h * (qv2 * sq + alpha * sq[::-1])  # Q₀₀, Q₁₁
-    flat[1:5:3] += ((qv2 - alpha) * v2h) * (cs[0] * cs[1])  # Q₀₁ = Q₁₀
-    qt = sc * q_theta  # [Q₀₂, Q₁₂]
-    flat[2:7:4] += qt
-    flat[8:10] += qt  # Q₂₀, Q₂₁
-    flat[10::5] += q_diag  # Q₂₂, Q₃₃
-    return s_new, Pn
+    """One prediction step ``(s, P) → (f(s, u), F P Fᵀ + Q)`` by the filter's kernel, as new
+    arrays: ``s`` (N, 4), ``P`` (N, 4, 4), ``v``, ``g`` (N,); ``var_rates = (q_v², q_lat²,
+    σ_ω², q_b²)`` (``σ_ω² = σ_g² + q_ω²``). For tests and one-off use: :class:`PoseEKF`
+    calls the kernel on its ring buffer."""
+    n = len(s)
+    S2, P2 = np.zeros((2, n, 4)), np.zeros((2, n, 4, 4))
+    S2[0], P2[0] = s, P
+    _predict_step(S2, P2, np.zeros((2, n, 2)), 0, 1, np.asarray(v, dtype=float),
+                  np.asarray(g, dtype=float), consts(h, var_rates))
+    return S2[1], P2[1]
 
 
 def pose_update(s: Array, P: Array, z: Array, r_diag: Array) -> tuple[Array, Array]:
-    """Kalman update with a full-pose fix (Joseph form, wrapped heading, re-symmetrised).
-
-    Component-major layout: ``s`` (4, N), ``P`` (4, 4, N), ``z`` (3, N), ``r_diag`` (3,).
-    """
-    S = P[:3, :3].copy()
-    S[0, 0] += r_diag[0]
-    S[1, 1] += r_diag[1]
-    S[2, 2] += r_diag[2]
-    K = _bmm(P[:, :3], inv3(S))  # (4, 3, N)
-    y = z - s[:3]
-    y[2] = wrap_angle(y[2])
-    s_new = s + K[:, 0] * y[0] + K[:, 1] * y[1] + K[:, 2] * y[2]
-    A = np.zeros_like(P)
-    A[:, :3] = -K
-    A[0, 0] += 1.0
-    A[1, 1] += 1.0
-    A[2, 2] += 1.0
-    A[3, 3] += 1.0
-    Kt = K.transpose(1, 0, 2)
-    Pn = _bmm(_bmm(A, P), A.transpose(1, 0, 2)) + _bmm(K * r_diag[None, :, None], Kt)
-    return s_new, 0.5 * (Pn + Pn.transpose(1, 0, 2))
+    """Kalman update with a full-pose fix (Joseph form, wrapped heading, re-symmetrised) by
+    the filter's kernel, as new arrays: ``s`` (N, 4), ``P`` (N, 4, 4), ``z`` (N, 3),
+    ``r_diag`` (3,)."""
+    n = len(s)
+    S1, P1 = np.array(s, dtype=float).reshape(1, n, 4), np.array(P, dtype=float).reshape(1, n, 4, 4)
+    c = consts(1.0, (0.0, 0.0, 0.0, 0.0), r_diag)
+    _fuse(S1, P1, np.zeros((1, n, 2)), np.ascontiguousarray(z, dtype=float), c, 0, 0)
+    return S1[0], P1[0]
 
 
 def nees(err: Array, P: Array) -> Array:
@@ -210,8 +255,9 @@ def nees(err: Array, P: Array) -> Array:
 class PoseEKF:
     """Batched EKF of the module docstring with a ring buffer for delayed fixes.
 
-    Internally component-major (``s`` (4, N), ``P`` (4, 4, N)): every operation is then an
-    elementwise op on contiguous ``(N,)`` rows. The accessors return the usual ``(N, …)``.
+    The ring holds ``M`` ticks: ``_S`` (M, N, 4), ``_P`` (M, N, 4, 4) and the inputs ``_U``
+    (M, N, 2); slot ``j % M`` is tick ``j``. A prediction is one kernel call, a fix (update +
+    re-propagation) another; both advance the ring in place.
     """
 
     def __init__(self, n: int, h: float, *, q_v: float, q_lat: float, sigma_omega: float,
@@ -223,67 +269,56 @@ class PoseEKF:
         self.M = self.delay + 2
         self._var = (q_v * q_v, q_lat * q_lat, sigma_omega * sigma_omega, q_bias * q_bias)
         self._r = np.array([fix_sigma[0] ** 2, fix_sigma[1] ** 2, fix_sigma[2] ** 2])
+        self._c = consts(self.h, self._var, self._r)
         self.k = -1
         self.dropped = 0
 
     def reset(self, k0: int, s0: Array, P0: Array) -> None:
         """Start at tick ``k0`` with mean ``s0`` ``(N, 4)`` and covariance ``P0`` ``(N, 4, 4)``."""
         M, n = self.M, self.n
-        # ring buffers of component-major arrays: slot j % M holds tick j (lists, so that
-        # storing a step rebinds a reference instead of copying)
-        self._s: list[Array] = [np.zeros((4, n))] * M
-        self._P: list[Array] = [np.zeros((4, 4, n))] * M
-        self._u: list[tuple[Array, Array]] = [(np.zeros(n), np.zeros(n))] * M
+        self._S = np.zeros((M, n, 4))
+        self._P = np.zeros((M, n, 4, 4))
+        self._U = np.zeros((M, n, 2))
         self.k0 = self.k = int(k0)
-        self._s[self.k % M] = np.ascontiguousarray(np.asarray(s0, dtype=float).T)
-        self._P[self.k % M] = np.ascontiguousarray(
-            np.asarray(P0, dtype=float).transpose(1, 2, 0))
+        self._S[self.k % M] = s0
+        self._P[self.k % M] = P0
         self.dropped = 0
 
     @property
     def mean(self) -> Array:
         """Current state mean ``[x, y, θ, b]``, ``(N, 4)`` (a copy)."""
-        return self._s[self.k % self.M].T.copy()
+        return self._S[self.k % self.M].copy()
 
     @property
     def cov(self) -> Array:
         """Current covariance, ``(N, 4, 4)`` (a copy)."""
-        return self._P[self.k % self.M].transpose(2, 0, 1).copy()
+        return self._P[self.k % self.M].copy()
 
     def pose(self) -> Array:
         """Current pose mean ``[x, y, θ]``, ``(N, 3)`` (a copy)."""
-        return self._s[self.k % self.M][:3].T.copy()
+        return self._S[self.k % self.M, :, :3].copy()
 
     def pose_cov(self) -> Array:
         """Current pose covariance, ``(N, 3, 3)`` (a copy)."""
-        return self._P[self.k % self.M][:3, :3].transpose(2, 0, 1).copy()
+        return self._P[self.k % self.M, :, :3, :3].copy()
 
     def predict(self, v: Array, g: Array) -> None:
-        """Advance one tick with the period's odometric speed ``v`` and gyro reading ``g``."""
-        M, j = self.M, self.k + 1
-        self._u[j % M] = (np.array(v, dtype=float), np.array(g, dtype=float))
-        self._s[j % M], self._P[j % M] = predict(
-            self._s[self.k % M], self._P[self.k % M], v, g, self.h, self._var)
-        self.k = j
+        """Advance one tick with the period's odometric speed ``v`` and gyro reading ``g``
+        (``(N,)`` float arrays)."""
+        M = self.M
+        _predict_step(self._S, self._P, self._U, self.k % M, (self.k + 1) % M, v, g, self._c)
+        self.k += 1
 
     def fuse(self, k_fix: int, z: Array) -> bool:
         """Fuse a pose fix ``z`` ``(N, 3)`` stamped at tick ``k_fix`` (see the module
         docstring). Returns ``False`` if it was too old for the buffer (dropped)."""
-        M = self.M
-        z = np.asarray(z, dtype=float).T
         if self.delayed == "naive":
-            i = self.k % M
-            self._s[i], self._P[i] = pose_update(self._s[i], self._P[i], z, self._r)
-            return True
-        if not (self.k0 <= k_fix <= self.k and self.k - k_fix < M):
+            k_fix = self.k  # as if current: no re-propagation
+        elif not (self.k0 <= k_fix <= self.k and self.k - k_fix < self.M):
             self.dropped += 1
             return False
-        i = k_fix % M
-        self._s[i], self._P[i] = pose_update(self._s[i], self._P[i], z, self._r)
-        for j in range(k_fix + 1, self.k + 1):
-            u = self._u[j % M]
-            self._s[j % M], self._P[j % M] = predict(
-                self._s[(j - 1) % M], self._P[(j - 1) % M], u[0], u[1], self.h, self._var)
+        _fuse(self._S, self._P, self._U, np.ascontiguousarray(z, dtype=float), self._c,
+              k_fix, self.k)
         return True
 
 
@@ -294,4 +329,4 @@ def initial_covariance(n: int, sigma_xy: float, sigma_theta: float,
     return np.broadcast_to(np.diag(d), (n, 4, 4)).copy()
 
 
-__all__ = ["PoseEKF", "predict", "pose_update", "inv3", "nees", "initial_covariance"]
+__all__ = ["PoseEKF", "consts", "predict", "pose_update", "nees", "initial_covariance"]

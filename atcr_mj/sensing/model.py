@@ -11,8 +11,9 @@ The EKF starts at the true initial pose (the robot leaves a surveyed docking pos
 ``P₀ = diag(init_sigma_xy², init_sigma_xy², init_sigma_theta², gyro_bias²)`` and ``b̂ = 0``.
 The first ``update`` after :meth:`Sensing.reset` sets the encoder and gyro baselines (no
 period has elapsed) and returns that initial estimate; after that the ticks must be
-consecutive. Per tick: one prediction, and on fix arrivals (every ``1/(f h)`` ticks) one
-update at the fix's stamp plus ``D`` re-propagated predictions, all vectorised over ``N``.
+consecutive. Per tick: the sensors' kernel and one prediction kernel, and on fix arrivals
+(every ``1/(f h)`` ticks) one more for the update at the fix's stamp plus ``D`` re-propagated
+predictions; each a loop over the ``N`` simulations.
 """
 
 from __future__ import annotations
@@ -86,22 +87,22 @@ class Sensing:
         if self._k is not None and k != self._k + 1:
             raise ValueError(f"Sensing.update: tick {k} after {self._k}; ticks must be "
                              "consecutive after a reset")
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN rows stay put
-            r = self.sensors.measure(k, truth)
-            if self._k is None:
-                s0 = np.zeros((self.n, 4))
-                s0[:, :3] = self._q0
-                self.ekf.reset(k, s0, self._P0)
-            else:
-                assert r.v is not None and r.gyro is not None  # not the first tick
-                self.ekf.predict(r.v, r.gyro)
-            self._k = k
-            if r.fix is not None:
-                self._pending.append((k, r.fix))
-            D = self.sensors.delay
-            while self._pending and self._pending[0][0] + D <= k:
-                k_fix, z = self._pending.popleft()
-                self.ekf.fuse(k_fix, z)
+        # compiled kernels: a NaN row stays in its row without numpy's warnings
+        r = self.sensors.measure(k, truth)
+        if self._k is None:
+            s0 = np.zeros((self.n, 4))
+            s0[:, :3] = self._q0
+            self.ekf.reset(k, s0, self._P0)
+        else:
+            assert r.v is not None and r.gyro is not None  # not the first tick
+            self.ekf.predict(r.v, r.gyro)
+        self._k = k
+        if r.fix is not None:
+            self._pending.append((k, r.fix))
+        D = self.sensors.delay
+        while self._pending and self._pending[0][0] + D <= k:
+            k_fix, z = self._pending.popleft()
+            self.ekf.fuse(k_fix, z)
         self._q_est = self.ekf.pose()
         return self._q_est.copy()
 

@@ -36,7 +36,8 @@ bias (one draw at reset), then, as they run out, blocks of ``GYRO_BLOCK`` gyro n
 ``FIX_BLOCK`` × 3 fix normals. When a block is drawn depends only on the tick count and the
 fix schedule (shared by the batch), so the draws of simulation ``i`` depend on nothing but its
 seed: row ``i`` is bit-identical whether it runs alone or in a batch. The generators are
-looped over once per block, not per tick.
+looped over once per block, not per tick; the draws are passed to the numba kernel
+:func:`_measure` (counts, odometric speed and gyro reading, one call per tick).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, vectorize
 
 from ..control.kinematics import wrap_angle
 from .config import SensingConfig
@@ -58,35 +60,100 @@ FIX_BLOCK = 64
 """Fixes' worth of noise drawn per generator at a time."""
 
 
+@njit(cache=True, inline="always")
+def _count_1(angle: float, scale: float) -> float:
+    """``⌊φ · cpr / 2π⌋`` of one wheel (``scale = cpr / 2π``)."""
+    return math.floor(angle * scale)
+
+
+_count_u = vectorize(["float64(float64, float64)"], cache=True)(_count_1.py_func)
+
+
 def encoder_counts(wheel_angle: Array, cpr: int) -> Array:
     """Absolute quadrature counts ``⌊φ · cpr / 2π⌋`` (float array of integers, shape of input).
 
     Kept in float64 (exact up to 2⁵³ counts) so that a NaN row stays NaN instead of becoming
     an arbitrary integer.
     """
-    return np.floor(np.asarray(wheel_angle, dtype=float) * (cpr / (2.0 * math.pi)))
+    return _count_u(np.asarray(wheel_angle, dtype=float), cpr / (2.0 * math.pi))
 
 
 ATCR_LEFT: tuple[bool, ...] = (True, False, True, False)
 """Which wheels of the ATCR (fl, fr, rl, rr) are on the left."""
+
+# slots of the constants array of :func:`_side_consts`; the wheels' sides follow
+_SCALE, _TWO_H, _GYRO_STD, _STEP_L, _STEP_R, _SIDE = range(6)
+
+
+@functools.lru_cache(maxsize=16)
+def _side_consts(left: tuple[bool, ...], cpr: int, radius: float, h: float = 1.0,
+                 gyro_std: float = 0.0) -> Array:
+    """The kernels' constants (read-only, asked for every tick): ``cpr / 2π``, ``2h``, the
+    gyro's noise std, ``2π r / cpr`` over the left and over the right wheel count, then
+    ``1.0`` per left wheel and ``0.0`` per right one."""
+    step = 2.0 * math.pi * radius / cpr
+    n_left = sum(left)
+    out = np.array([cpr / (2.0 * math.pi), 2.0 * h, gyro_std, step / n_left,
+                    step / (len(left) - n_left)] + [1.0 if x else 0.0 for x in left])
+    out.flags.writeable = False
+    return out
+
+
+@njit(cache=True, inline="always")
+def _sides_1(d, c):  # noqa: ANN001
+    """``(Δs_l, Δs_r)`` of one simulation from its count increments ``d`` (W,): each side's
+    increments summed in wheel order, times ``2π r / cpr`` over its wheel count."""
+    sum_l = sum_r = 0.0
+    first_l = first_r = True
+    for w in range(d.shape[0]):
+        if c[_SIDE + w] > 0.5:
+            sum_l = d[w] if first_l else sum_l + d[w]
+            first_l = False
+        else:
+            sum_r = d[w] if first_r else sum_r + d[w]
+            first_r = False
+    return c[_STEP_L] * sum_l, c[_STEP_R] * sum_r
+
+
+@njit(cache=True)
+def _sides(dcounts, c):  # noqa: ANN001
+    """:func:`_sides_1` of every row of ``dcounts`` (N, W), as ``(2, N)``."""
+    out = np.empty((2, dcounts.shape[0]))
+    for i in range(dcounts.shape[0]):
+        out[0, i], out[1, i] = _sides_1(dcounts[i], c)
+    return out
 
 
 def side_distances(dcounts: Array, cpr: int, radius: float,
                    left: tuple[bool, ...] | Array = ATCR_LEFT) -> tuple[Array, Array]:
     """``(Δs_l, Δs_r)`` [m] from count increments ``(N, W)``; ``left`` marks the left wheels
     (default: the ATCR's fl, fr, rl, rr). Each side travels the mean of its wheels."""
-    step = 2.0 * math.pi * radius / cpr
-    sides = []
-    for cols in _side_columns(tuple(bool(x) for x in left)):
-        sides.append((step / len(cols)) * dcounts[:, cols].sum(axis=1))
-    return sides[0], sides[1]
+    c = _side_consts(tuple(bool(x) for x in left), int(cpr), float(radius))
+    out = _sides(np.asarray(dcounts, dtype=float), c)
+    return out[0], out[1]
 
 
-@functools.lru_cache(maxsize=16)
-def _side_columns(left: tuple[bool, ...]) -> tuple[Array, Array]:
-    """The wheel columns of the left and of the right side (kept: asked for every tick)."""
-    is_left = np.asarray(left, dtype=bool)
-    return np.flatnonzero(is_left), np.flatnonzero(~is_left)
+@njit(cache=True)
+def _measure(wheel_angle, yaw_rate, n_gyro, bias, counts, rate, c, started):  # noqa: ANN001
+    """Every simulation's encoder counts and, after the first tick (``started``), the
+    period's odometric speed ``v = (Δs_l + Δs_r) / 2h`` and gyro reading
+    ``g = ½ (ω_{k−1} + ω_k) + b + σ n``, as ``(2, N)`` ``[v, g]``; the counts and the rate
+    (``counts`` (N, W), ``rate`` (N,)) are advanced in place for the next tick."""
+    n, nw = wheel_angle.shape
+    out = np.empty((2, n))
+    d = np.empty(nw)
+    for i in range(n):
+        for w in range(nw):
+            cnt = _count_1(wheel_angle[i, w], c[_SCALE])
+            d[w] = cnt - counts[i, w]
+            counts[i, w] = cnt
+        r = yaw_rate[i]
+        if started:
+            ds_l, ds_r = _sides_1(d, c)
+            out[0, i] = (ds_l + ds_r) / c[_TWO_H]
+            out[1, i] = 0.5 * (rate[i] + r) + bias[i] + c[_GYRO_STD] * n_gyro[i]
+        rate[i] = r
+    return out
 
 
 def fix_tick(j: int, fix_rate_hz: float, h: float) -> int:
@@ -127,9 +194,16 @@ class Sensors:
         self._fix_block = np.empty((self.n, FIX_BLOCK, 3))
         self._calls = 0
         self._fixes = 0
-        self._counts: Array | None = None
-        self._rate: Array | None = None
+        self._counts = np.zeros((self.n, 0))  # the last tick's counts (shaped at the first)
+        self._rate = np.zeros(self.n)  # the last tick's yaw rate
+        self._started = False
         self._next_fix = 0
+        self._fix_k = fix_tick(0, self.cfg.fix_rate_hz, self.h)  # the tick of fix _next_fix
+
+    def _next_fix_stamp(self) -> None:
+        """Move on to the next fix and its tick."""
+        self._next_fix += 1
+        self._fix_k = fix_tick(self._next_fix, self.cfg.fix_rate_hz, self.h)
 
     def _gyro_noise(self) -> Array:
         """This tick's standard normals of the gyro, ``(N,)``."""
@@ -146,23 +220,26 @@ class Sensors:
         ``wheel_angle`` (N,W), optionally ``wheel_left`` (W,): the left wheels, default the
         ATCR's). Call once per tick, ticks consecutive after a reset."""
         n_gyro = self._gyro_noise()
-        counts = encoder_counts(truth["wheel_angle"], self.cfg.encoder_cpr)
-        rate = np.array(truth["yaw_rate"], dtype=float)  # kept for the next tick: copy
+        wheel_angle = np.asarray(truth["wheel_angle"], dtype=float)
+        if not self._started:
+            self._counts = np.zeros(wheel_angle.shape)
+        left = truth.get("wheel_left", ATCR_LEFT)
+        c = _side_consts(left if isinstance(left, tuple) else tuple(bool(x) for x in left),
+                         self.cfg.encoder_cpr, self.r, self.h, self._gyro_std)
+        vg = _measure(wheel_angle, np.asarray(truth["yaw_rate"], dtype=float), n_gyro,
+                      self.bias, self._counts, self._rate, c, self._started)
         v = gyro = None
-        if self._counts is not None:
-            ds_l, ds_r = side_distances(counts - self._counts, self.cfg.encoder_cpr, self.r,
-                                        truth.get("wheel_left", ATCR_LEFT))
-            v = (ds_l + ds_r) / (2.0 * self.h)
-            gyro = 0.5 * (self._rate + rate) + self.bias + self._gyro_std * n_gyro
-        self._counts, self._rate = counts, rate
+        if self._started:
+            v, gyro = vg[0], vg[1]
+        self._started = True
         fix = None
-        f, h = self.cfg.fix_rate_hz, self.h
-        while fix_tick(self._next_fix, f, h) < k:  # first call after a reset at k > 0
-            self._next_fix += 1
-        if fix_tick(self._next_fix, f, h) == k:
-            self._next_fix += 1
-            fix = np.asarray(truth["q"], dtype=float) + self._fix_std * self._fix_noise()
-            fix[:, 2] = wrap_angle(fix[:, 2])
+        while self._fix_k < k:  # first call after a reset at k > 0
+            self._next_fix_stamp()
+        if self._fix_k == k:
+            self._next_fix_stamp()
+            with np.errstate(invalid="ignore", over="ignore"):  # a NaN/inf row stays put
+                fix = np.asarray(truth["q"], dtype=float) + self._fix_std * self._fix_noise()
+                fix[:, 2] = wrap_angle(fix[:, 2])
         return Readings(k, v, gyro, fix)
 
 
