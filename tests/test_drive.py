@@ -91,6 +91,21 @@ def test_anti_windup_recovers_without_a_large_overshoot():
     assert out["wound"].max() > 15.0  # without the clamp the integral overshoots
 
 
+def test_clamp_moves_only_the_activations_beyond_the_torque_limit():
+    """``q* − q`` is clamped to ``[(Kp ω* − τ)/Ki, (Kp ω* + τ)/Ki]`` with per-simulation
+    gains ``(n, 1)``; an activation inside its band is returned bit for bit, NaN stays."""
+    q = np.array([[1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 0.0, 0.0]])
+    cmd = np.array([[2.0, 2.0, 2.0, 2.0], [1.0, -1.0, 0.0, 0.0]])
+    kp, ki, tau = np.array([[2.0], [4.0]]), np.array([[4.0], [8.0]]), np.array([[8.0], [4.0]])
+    act = np.array([[10.0, 2.7, -5.0, 4.5], [1.0, -1.0, 0.3, np.nan]])
+    got = clamp_speed_integrators(act, q, cmd, kp, ki, tau)
+    # row 0: centre q + 1, half 2; row 1: centre q ± 0.5, half 0.5
+    assert np.array_equal(got[0], [4.0, 2.7, 2.0, 4.5])
+    assert np.array_equal(got[1, :3], [1.0, -1.0, 0.3])
+    assert np.isnan(got[1, 3])
+    assert got is not act and act[0, 0] == 10.0  # a new array
+
+
 def test_stable_with_implicitfast_at_2ms():
     m, d, info = _lifted()
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST

@@ -41,6 +41,40 @@ def test_mapper_respects_limits_and_keeps_curvature_when_it_can(v, w, pl, pr):
         assert u_app[0, 1] / u_app[0, 0] == pytest.approx(w / v, rel=1e-6, abs=1e-9)
 
 
+def test_mapper_rate_limits_each_wheel_when_no_scale_keeps_the_curvature():
+    """Reversing a turn faster than the acceleration allows: every wheel moves by h a_max
+    towards its command on its own (kept False), and u_applied is what that means."""
+    m = _mapper()  # chi 2, b 0.38, r 0.08: u = (0, 2) asks for sides [-9.5, 9.5]
+    m.prev = np.array([[5.0, -5.0]])  # turning the other way
+    wheel, u_app, limited, kept = m(np.array([[0.0, 2.0]]))
+    assert not kept[0] and limited[0]
+    assert wheel[0] == pytest.approx([4.6, -4.6, 4.6, -4.6], abs=1e-12)  # 5 -+ 0.4
+    assert u_app[0] == pytest.approx([0.0, 0.08 * -9.2 / 0.76], abs=1e-12)
+    assert np.array_equal(m.prev, [[wheel[0, 0], wheel[0, 1]]])
+
+
+def test_mapper_rows_are_bit_identical_to_single_rows():
+    """The kernel is a loop over the rows: a row's floats do not depend on the batch (both
+    branches, a per-run chi), and sides/unicycle invert each other."""
+    rng = np.random.default_rng(3)
+    n = 64
+    u = rng.normal(0.0, 1.5, (n, 2))
+    prev = rng.normal(0.0, 12.0, (n, 2))
+    chi = rng.uniform(1.0, 2.0, n)
+    batch = WheelMapper(0.08, 0.38, chi, 18.75, 40.0, 0.01)
+    batch.reset(n)
+    batch.prev = prev.copy()
+    out = batch(u)
+    assert 0 < out[3].sum() < n  # both the kept and the fallback branch
+    for i in range(n):
+        one = WheelMapper(0.08, 0.38, chi[i], 18.75, 40.0, 0.01)
+        one.reset(1)
+        one.prev = prev[i : i + 1].copy()
+        for got, row in zip(one(u[i : i + 1]), out, strict=True):
+            assert np.array_equal(got[0], row[i])
+    assert np.allclose(batch.unicycle(batch.sides(u)), u, rtol=1e-12, atol=1e-12)
+
+
 def test_skid_steer_turns_slower_than_the_ideal_track_commands():
     """Real slip: with the ideal track the yaw rate falls well short of the command."""
     v_a, w_a = drive(0.8, 0.3, 1.0, chi=1.0, seconds=3.0)

@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..checks import friction, nonneg, positive
 
@@ -100,7 +101,10 @@ class WheelMapper:
 
     ``sides`` gives each wheel's side (0 = left, 1 = right) in the wheel order of the robot
     (its actuators' order in the model; the ATCR's fl, fr, rl, rr by default): every wheel of
-    a side gets that side's speed.
+    a side gets that side's speed. The per-call math is the numba kernel :func:`_map` (a loop
+    over the batch's rows; README, deviation 12); the constants it reads (``r``, ``b``,
+    ``speed_max``, ``accel_max · h``, ``χ`` per row) are packed by :meth:`reset`, so set the
+    attributes before it.
     """
 
     def __init__(self, radius: float, track: float, chi: Array | float, speed_max: float,
@@ -108,52 +112,131 @@ class WheelMapper:
         self.r, self.b = float(radius), float(track)
         self.chi = np.asarray(chi, dtype=float)
         self.speed_max, self.accel_max, self.h = float(speed_max), float(accel_max), float(h)
-        self.wheel_side = np.asarray(sides, dtype=int)
+        self.wheel_side = np.asarray(sides, dtype=np.int64)
         if self.wheel_side.ndim != 1 or set(self.wheel_side.tolist()) != {0, 1}:
             raise ValueError(f"sides must give every wheel a side 0 (left) or 1 (right) and "
                              f"each side a wheel, got {sides}")
 
     def reset(self, n: int) -> None:
         self.prev = np.zeros((n, 2))  # previous [left, right] wheel-speed command
+        # the kernels' constants, packed once: [r, b, speed_max, accel_max * h], chi per row
+        self._k = np.array([self.r, self.b, self.speed_max, self.accel_max * self.h])
+        self._chi = np.ascontiguousarray(np.broadcast_to(self.chi, (n,)), dtype=float)
 
     def sides(self, u: Array) -> Array:
         """Unlimited ``[ω_l, ω_r]`` wheel speeds (rad/s) for ``u = [v, ω]``."""
-        half = 0.5 * self.chi * self.b * u[:, 1]
-        out = np.empty((len(u), 2))  # columns written in place (np.stack is slow per tick)
-        out[:, 0], out[:, 1] = u[:, 0] - half, u[:, 0] + half
-        out /= self.r
-        return out
+        return _sides(np.asarray(u, dtype=float), self._chi, self._k)
 
     def unicycle(self, sides: Array) -> Array:
         """``(v, ω)`` that wheel speeds ``[ω_l, ω_r]`` mean under the same ICR model."""
-        V = sides * self.r
-        out = np.empty((len(V), 2))
-        out[:, 0], out[:, 1] = 0.5 * (V[:, 0] + V[:, 1]), (V[:, 1] - V[:, 0]) / (self.chi * self.b)
-        return out
+        return _unicycle(np.asarray(sides, dtype=float), self._chi, self._k)
 
     def __call__(self, u: Array) -> tuple[Array, Array, Array, Array]:
         """Return ``wheel_cmd (N, W)``, ``u_applied (N, 2)``, ``limited (N,)``, ``kept (N,)``
-        (``W`` wheels, in the order of ``sides``)."""
-        w = self.sides(u)
-        dv = self.accel_max * self.h
-        # feasible scale interval per side: |s w| <= W and |s w - p| <= dv (both sides at once)
-        p = self.prev
-        p_lo, p_hi = p - dv, p + dv
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            nz = np.abs(w) > 1e-12
-            a, c = p_lo / w, p_hi / w
-            lo_j = np.where(nz, np.minimum(a, c), np.where(np.abs(p) > dv, np.inf, -np.inf))
-            hi_j = np.where(nz, np.minimum(np.maximum(a, c), self.speed_max / np.abs(w)),
-                            np.inf)  # a zero command is feasible iff |p| <= dv
-        lo = np.maximum(lo_j.max(axis=1), 0.0)
-        hi = np.minimum(hi_j.min(axis=1), 1.0)
-        kept = lo <= hi
-        s = np.where(kept, np.clip(hi, 0.0, 1.0), 1.0)
-        out = s[:, None] * w
-        if not kept.all():  # fallback: per-wheel rate limit and speed clip (curvature lost)
-            fb = np.clip(np.clip(w, p_lo, p_hi), -self.speed_max, self.speed_max)
-            out = np.where(kept[:, None], out, fb)
-        self.prev = out
-        limited = (s < 1.0 - 1e-12) | ~kept
-        wheel = out[:, self.wheel_side]  # the ATCR: [fl, fr, rl, rr] = [l, r, l, r]
-        return wheel, self.unicycle(out), limited, kept
+        (``W`` wheels, in the order of ``sides``); ``prev`` is advanced in place."""
+        if self.prev.dtype != np.float64 or not self.prev.flags.c_contiguous:
+            self.prev = np.ascontiguousarray(self.prev, dtype=float)  # e.g. set by a test
+        return _map(np.asarray(u, dtype=float), self.prev, self._chi, self._k, self.wheel_side)
+
+
+# ----------------------------------------------------------------------------- kernels
+# One implementation: the scalar helpers below are the module docstring's equations; the
+# kernels loop over the batch's rows with them (a row's floats never depend on N).
+
+
+@njit(cache=True, inline="always")
+def _side_1(v: float, w: float, sign: float, chi: float, b: float, r: float) -> float:
+    """``ω_{l,r} = (v ∓ ω χ b / 2) / r`` (``sign`` −1 left, +1 right): the inverse ICR map."""
+    half = 0.5 * chi * b * w
+    return (v - half) / r if sign < 0 else (v + half) / r
+
+
+@njit(cache=True, inline="always")
+def _unicycle_row(wl: float, wr: float, chi: float, b: float, r: float,
+                  out: Array, i: int) -> None:
+    """``v = (V_r + V_l) / 2``, ``ω = (V_r − V_l) / (χ b)`` with ``V = r ω_wheel``, into row i."""
+    vl, vr = wl * r, wr * r
+    out[i, 0] = 0.5 * (vl + vr)
+    out[i, 1] = (vr - vl) / (chi * b)
+
+
+@njit(cache=True, inline="always")
+def _min(a: float, b: float) -> float:
+    """``np.minimum``: NaN propagates."""
+    return a if (a < b or a != a) else b
+
+
+@njit(cache=True, inline="always")
+def _max(a: float, b: float) -> float:
+    """``np.maximum``: NaN propagates."""
+    return a if (a > b or a != a) else b
+
+
+@njit(cache=True)
+def _sides(u, chi, k):  # noqa: ANN001, ANN202
+    """Unlimited ``[ω_l, ω_r]`` of every row."""
+    n = u.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        out[i, 0] = _side_1(u[i, 0], u[i, 1], -1.0, chi[i], k[1], k[0])
+        out[i, 1] = _side_1(u[i, 0], u[i, 1], 1.0, chi[i], k[1], k[0])
+    return out
+
+
+@njit(cache=True)
+def _unicycle(sides, chi, k):  # noqa: ANN001, ANN202
+    """``(v, ω)`` of every row's ``[ω_l, ω_r]``."""
+    n = sides.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        _unicycle_row(sides[i, 0], sides[i, 1], chi[i], k[1], k[0], out, i)
+    return out
+
+
+@njit(cache=True)
+def _map(u, prev, chi, k, wheel_side):  # noqa: ANN001, ANN202
+    """The limited command of every row (module docstring); ``prev`` advanced in place.
+
+    Per row: the side speeds ``w``, then the feasible interval of the common scale ``s``:
+    per side ``|s w| ≤ W`` and ``|s w − p| ≤ h a_max`` give ``s ∈ [min(a, c), min(max(a, c),
+    W/|w|)]`` with ``a, c = (p ∓ h a_max) / w`` (a zero ``w`` is feasible iff ``|p| ≤ h a_max``);
+    ``s`` is the largest in ``[0, 1]`` of both sides' intersection, or, when it is empty, each
+    side is rate-limited and clipped on its own (``kept = False``).
+    """
+    r, b, w_max, dv = k[0], k[1], k[2], k[3]
+    n, nw = u.shape[0], wheel_side.shape[0]
+    wheel = np.empty((n, nw))
+    u_app = np.empty((n, 2))
+    limited = np.empty(n, dtype=np.bool_)
+    kept = np.empty(n, dtype=np.bool_)
+    w = np.empty(2)
+    for i in range(n):
+        lo_j, hi_j = -np.inf, np.inf  # the intersection of both sides' intervals
+        for j in range(2):
+            w[j] = _side_1(u[i, 0], u[i, 1], 2.0 * j - 1.0, chi[i], b, r)
+            p = prev[i, j]
+            if np.abs(w[j]) > 1e-12:
+                a, c = (p - dv) / w[j], (p + dv) / w[j]
+                lo_s = _min(a, c)
+                hi_s = _min(_max(a, c), w_max / np.abs(w[j]))
+            else:  # a zero command is feasible iff |p| <= dv
+                lo_s = np.inf if np.abs(p) > dv else -np.inf
+                hi_s = np.inf
+            lo_j = lo_s if j == 0 else _max(lo_j, lo_s)
+            hi_j = hi_s if j == 0 else _min(hi_j, hi_s)
+        lo, hi = _max(lo_j, 0.0), _min(hi_j, 1.0)
+        ok = lo <= hi
+        s = _min(_max(hi, 0.0), 1.0) if ok else 1.0
+        for j in range(2):
+            if ok:
+                out = s * w[j]
+            else:  # fallback: per-wheel rate limit and speed clip (curvature lost)
+                out = _min(_max(_min(_max(w[j], prev[i, j] - dv), prev[i, j] + dv), -w_max),
+                           w_max)
+            prev[i, j] = out
+        kept[i] = ok
+        limited[i] = s < 1.0 - 1e-12 or not ok
+        for m in range(nw):  # the ATCR: [fl, fr, rl, rr] = [l, r, l, r]
+            wheel[i, m] = prev[i, wheel_side[m]]
+        _unicycle_row(prev[i, 0], prev[i, 1], chi[i], b, r, u_app, i)
+    return wheel, u_app, limited, kept

@@ -34,6 +34,10 @@ contact-point speed, the body side-slip velocity ``v_y^body``, the yaw-rate rati
 / applied ω), wheel speeds, commands, actuator torques, saturation, the force of the chain
 on the hitch and the full ``qpos`` (for the video).
 
+The per-tick math (pose, body velocities and slip ratios from the read state, ``d_true``,
+the yaw-rate ratio and saturation, the fault screen) is a handful of numba kernels, each a
+loop over the rows (README, deviation 12); MuJoCo access stays in the steppers.
+
 Faults end a simulation (``status: diverged``): a non-finite state, a MuJoCo error or
 warning (bad qacc/qvel/qpos — MuJoCo then resets the simulation —, contact or constraint
 buffer full), the base tilted more than 60° or lifted more than 0.5 m off the floor.
@@ -43,11 +47,13 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from numba import njit
 
-from ..control.kinematics import unwrap_towards
+from ..control.compiled import ufunc_of
+from ..control.kinematics import wrap_1
 from ..errors import ConfigError
-from ..world.couplings import hitch_force
-from ..world.robot import clamp_speed_integrators
+from ..world.couplings import HitchGauge
+from ..world.robot import clamp_integrator_1
 from .params import SimParams, build_mapper, check_batchable
 from .steppers import BatchStepper, DataStepper
 
@@ -61,7 +67,8 @@ WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
 
-_WARNING_COLS = np.array(list(WARNINGS))  # the columns of ``warnings`` that end a run
+# the columns of ``warnings`` that end a run
+_WARNING_COLS = np.array(list(WARNINGS), dtype=np.int64)
 
 _WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
     int(mujoco.mjtWarning.mjWARN_BADQACC): "dof",
@@ -70,10 +77,17 @@ _WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
 }
 
 
+@njit(cache=True, inline="always")
+def yaw_1(w: float, x: float, y: float, z: float) -> float:
+    """Yaw of the quaternion ``[w, x, y, z]`` (the scalar kernel of :func:`yaw_of_quat`)."""
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def yaw_of_quat(q: Array) -> Array:
     """Yaw of quaternions ``[w, x, y, z]`` (…, 4)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    q = np.asarray(q, dtype=float)
+    return ufunc_of(yaw_1, "float64(float64, float64, float64, float64)")(
+        q[..., 0], q[..., 1], q[..., 2], q[..., 3])
 
 
 def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
@@ -82,12 +96,109 @@ def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
     ``q0``, ``q1`` (N, 3) are the poses at the period's ends, ``u`` (N, 2) the input held
     over it. ``(1/h)∫cos θ dt = cos θ̄ · sinc(Δθ/2)`` and likewise for sin (module docstring).
     """
-    dq = q1 - q0
-    mid = q0[:, 2] + 0.5 * dq[:, 2]
-    s = np.sinc(dq[:, 2] / (2 * np.pi)) * u[:, 0]  # np.sinc(x) = sin(πx)/(πx)
-    tu = np.empty_like(dq)  # the columns written in place (no column_stack per tick)
-    tu[:, 0], tu[:, 1], tu[:, 2] = np.cos(mid) * s, np.sin(mid) * s, u[:, 1]
-    return dq / h - tu
+    return _period(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float),
+                   np.asarray(u, dtype=float), float(h))
+
+
+@njit(cache=True)
+def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
+    """:func:`period_disturbance` of every row."""
+    n = q0.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        dth = q1[i, 2] - q0[i, 2]
+        mid = q0[i, 2] + 0.5 * dth
+        y = np.pi * (dth / (2 * np.pi))  # np.sinc(x) = sin(πx)/(πx), x = Δθ/(2π)
+        if y == 0.0:
+            y = 2.220446049250313e-16  # np.sinc's guard at x = 0 (float64 eps)
+        s = np.sin(y) / y * u[i, 0]
+        out[i, 0] = (q1[i, 0] - q0[i, 0]) / h - np.cos(mid) * s
+        out[i, 1] = (q1[i, 1] - q0[i, 1]) / h - np.sin(mid) * s
+        out[i, 2] = dth / h - u[i, 1]
+    return out
+
+
+@njit(cache=True)
+def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
+    """The plant's per-row reading of a stepped state (``PhysicsPlant._read``).
+
+    ``adr`` = ``[base qpos adr, base dof adr, W wheel dof adrs, W wheel actuator ids]``,
+    ``wk`` = ``[wheel radius, W lateral wheel positions y_w]``; ``theta`` (the unwrapped
+    heading) is advanced in place. Returns the true pose ``q`` (N, 3), the body yaw rate
+    (N,), the body-frame base velocity (N, 2), the wheel speeds, actuator forces and the
+    longitudinal slip ratios (N, W) (module docstring).
+    """
+    n, nw = qpos.shape[0], wk.shape[0] - 1
+    a, d, r = adr[0], adr[1], wk[0]
+    q, rate, vb = np.empty((n, 3)), np.empty(n), np.empty((n, 2))
+    speed, torque, slip = np.empty((n, nw)), np.empty((n, nw)), np.empty((n, nw))
+    for i in range(n):
+        yaw = yaw_1(qpos[i, a + 3], qpos[i, a + 4], qpos[i, a + 5], qpos[i, a + 6])
+        th = theta[i] + wrap_1(yaw - theta[i])  # unwrap_towards: continuous heading
+        theta[i] = th
+        q[i, 0], q[i, 1], q[i, 2] = qpos[i, a], qpos[i, a + 1], th
+        rate[i] = qvel[i, d + 5]  # free joint: body-frame angular velocity
+        vx, vy = qvel[i, d], qvel[i, d + 1]  # world-frame linear velocity of the base origin
+        c, sn = np.cos(th), np.sin(th)
+        vb[i, 0], vb[i, 1] = c * vx + sn * vy, -sn * vx + c * vy
+        for j in range(nw):
+            speed[i, j] = qvel[i, adr[2 + j]]
+            torque[i, j] = force[i, adr[2 + nw + j]]
+            rw = r * speed[i, j]
+            v_w = vb[i, 0] - rate[i] * wk[1 + j]  # the contact point's speed
+            den = max(max(np.abs(rw), np.abs(v_w)), 0.05)
+            slip[i, j] = (rw - v_w) / den
+    return q, rate, vb, speed, torque, slip
+
+
+@njit(cache=True)
+def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN202
+    """Measured / applied ω where ``|ω_app| > 0.1`` (NaN elsewhere) and the saturation flag
+    (the mapper limited the command, or a wheel's torque is at 99 % of its limit)."""
+    n, nw = torque.shape
+    ratio, sat = np.empty(n), np.empty(n)
+    for i in range(n):
+        w = u_app[i, 1]
+        ratio[i] = rate[i] / w if np.abs(w) > 0.1 else np.nan
+        hit = limited[i]
+        for j in range(nw):
+            hit = hit or np.abs(torque[i, j]) >= 0.99 * torque_limit[i, j]
+        sat[i] = 1.0 if hit else 0.0
+    return ratio, sat
+
+
+@njit(cache=True)
+def _clamp_rows(act, qpos, wq, cmd, drive):  # noqa: ANN001, ANN202
+    """:func:`~atcr_mj.world.robot.clamp_speed_integrators` of every row: ``act`` and
+    ``cmd`` (N, W), the wheels' ``qpos`` columns ``wq``, ``drive`` = ``[Kp, Ki, W torque
+    limits]`` per row. Returns the clamped activations (a new array)."""
+    n, nw = act.shape
+    out = np.empty((n, nw))
+    for i in range(n):
+        for j in range(nw):
+            out[i, j] = clamp_integrator_1(act[i, j], qpos[i, wq[j]], cmd[i, j], drive[i, 0],
+                                           drive[i, 1], drive[i, 2 + j])
+    return out
+
+
+@njit(cache=True)
+def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
+    """Rows of live runs with a possible fault: a non-finite state, a grown warning counter
+    of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m; :meth:`fault` names it."""
+    n = qpos.shape[0]
+    hit = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if not alive[i]:
+            continue
+        bad = zz_mat[i, 8] < 0.5 or z_pos[i, 2] > 0.5
+        for j in range(qpos.shape[1]):
+            bad = bad or not np.isfinite(qpos[i, j])
+        for j in range(qvel.shape[1]):
+            bad = bad or not np.isfinite(qvel[i, j])
+        for w in cols:
+            bad = bad or grew_now[i, w] - warn0[i, w] > 0
+        hit[i] = bad
+    return np.nonzero(hit)[0]
 
 
 # ----------------------------------------------------------------------------- plant
@@ -149,6 +260,7 @@ class PhysicsPlant:
         self.act_cols = np.asarray(m0.actuator_actadr[self.act])
         self.kp = np.array([[c.robot.speed_kp] for c in self.params])
         self.ki = np.array([[c.robot.speed_ki] for c in self.params])
+        self._drive = np.hstack([self.kp, self.ki, self.torque_limit])  # _clamp_rows' rows
         self.floor_ids = np.asarray(info.floor_geom_ids)
         self._mu_now: list[Array | None] = [None] * self.n
         # friction schedule: write every floor's μ once, then only at each run's step time
@@ -158,12 +270,18 @@ class PhysicsPlant:
         self._theta = q0[:, 2].astype(float).copy()
         self.wheel_radius = info.wheel_radius
         self._qadr, self._dadr = info.base_qpos_adr, info.base_dof_adr
-        self._wq = np.asarray(info.wheel_qpos_adrs)
+        self._wq = np.asarray(info.wheel_qpos_adrs, dtype=np.int64)
+        # the per-tick kernels' constants, packed once (see _read_rows)
+        self._adr = np.concatenate([[self._qadr, self._dadr], self.wdof, self.act]).astype(
+            np.int64)
+        self._wk = np.concatenate([[self.wheel_radius], self.y_w]).astype(float)
+        self._hitch = HitchGauge(info)
+        self._trolley_ids = np.asarray(info.trolley_body_ids, dtype=np.int64)
         self.u_app = np.zeros((self.n, 2))
         self._d_true = np.zeros((self.n, 3))
         self.wheel_cmd = np.zeros((self.n, len(self.act)))
         self.limited = np.zeros(self.n, dtype=bool)
-        self._warn0 = None
+        self._warn0: Array | None = None
         self._read()
 
     # ------------------------------------------------------------------ sensing
@@ -172,17 +290,10 @@ class PhysicsPlant:
         s = self.state = self.stepper.read()
         if self._warn0 is None:
             self._warn0 = s["warnings"].copy()
-        qpos, qvel, a, d = s["qpos"], s["qvel"], self._qadr, self._dadr
-        self._theta = unwrap_towards(yaw_of_quat(qpos[:, a + 3 : a + 7]), self._theta)
-        q = self.q_true = np.empty((len(qpos), 3))  # a new array: advance() keeps the last
-        q[:, 0], q[:, 1], q[:, 2] = qpos[:, a], qpos[:, a + 1], self._theta
-        self.yaw_rate = qvel[:, d + 5].copy()  # free joint: body-frame angular velocity
-        vel = qvel[:, d : d + 2]  # world-frame linear velocity of the base origin
-        c, sn = np.cos(self._theta), np.sin(self._theta)
-        vb = self.v_body = np.empty((len(qpos), 2))
-        vb[:, 0], vb[:, 1] = c * vel[:, 0] + sn * vel[:, 1], -sn * vel[:, 0] + c * vel[:, 1]
-        self.wheel_speed = qvel[:, self.wdof]
-        self.torque = s["actuator_force"][:, self.act]
+        # new arrays each read (advance() keeps the last pose); the heading unwrapped in place
+        (self.q_true, self.yaw_rate, self.v_body, self.wheel_speed, self.torque,
+         self._slip) = _read_rows(s["qpos"], s["qvel"], s["actuator_force"], self._adr,
+                                  self._wk, self._theta)
 
     def truth(self) -> dict[str, Array]:
         return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate,
@@ -194,7 +305,7 @@ class PhysicsPlant:
         wheel, u_app, limited, _ = self.mapper(u_cmd)
         self.wheel_cmd, self.u_app, self.limited = wheel, u_app, limited
         ids = np.nonzero(self.alive)[0]
-        self.stepper.set_ctrl(ids, self.act, wheel[ids])
+        self.stepper.set_ctrl(ids, self.act, wheel if len(ids) == self.n else wheel[ids])
         return u_app.copy()
 
     def advance(self, h: float) -> None:
@@ -217,13 +328,14 @@ class PhysicsPlant:
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()
-        if self.clamp:
-            act = clamp_speed_integrators(self.stepper.act(self.act_cols)[ids],
-                                          self.state["qpos"][ids][:, self._wq],
-                                          self.wheel_cmd[ids], self.kp[ids], self.ki[ids],
-                                          self.torque_limit[ids])
-            self.stepper.set_act(ids, self.act_cols, act)
-        self._d_true = period_disturbance(q0, self.q_true, u, h)
+        if self.clamp:  # robot.clamp_speed_integrators, row by row
+            act, qpos, cmd, drive = (self.stepper.act(self.act_cols), self.state["qpos"],
+                                     self.wheel_cmd, self._drive)
+            if len(ids) < self.n:  # only the live runs (else no fancy-indexed copies)
+                act, qpos, cmd, drive = act[ids], qpos[ids], cmd[ids], drive[ids]
+            self.stepper.set_act(ids, self.act_cols,
+                                 _clamp_rows(act, qpos, self._wq, cmd, drive))
+        self._d_true = _period(q0, self.q_true, u, float(h))
 
     # ------------------------------------------------------------------ records
     def d_true(self, t: float) -> Array:
@@ -231,23 +343,17 @@ class PhysicsPlant:
         return self._d_true
 
     def extras(self) -> dict[str, Array]:
-        r = self.info.wheel_radius
-        rw = r * self.wheel_speed
-        v_w = self.v_body[:, :1] - self.yaw_rate[:, None] * self.y_w
-        slip = (rw - v_w) / np.maximum(np.maximum(np.abs(rw), np.abs(v_w)), 0.05)
-        w_app = self.u_app[:, 1]
-        # measured / applied ω where |ω_app| > 0.1 (NaN elsewhere): divides only there
-        ratio = np.divide(self.yaw_rate, w_app, out=np.full(len(w_app), np.nan),
-                          where=np.abs(w_app) > 0.1)
-        sat = self.limited | (np.abs(self.torque) >= 0.99 * self.torque_limit).any(axis=1)
+        # measured / applied ω where |ω_app| > 0.1 (NaN elsewhere); saturation as 0/1
+        ratio, sat = _ratio_sat(self.yaw_rate, self.u_app, self.limited, self.torque,
+                                self.torque_limit)
         out = {
-            "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd, "slip_long": slip,
-            "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio, "torque": self.torque,
-            "saturated": sat.astype(float), "qpos": self.state["qpos"],
-            "hitch_force": hitch_force(self.state["sensordata"], self.info),
+            "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd,
+            "slip_long": self._slip, "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio,
+            "torque": self.torque, "saturated": sat, "qpos": self.state["qpos"],
+            "hitch_force": self._hitch(self.state["sensordata"]),
         }
         if self.info.n_trolleys:
-            out["trolley_xy"] = self.state["xpos"][:, np.asarray(self.info.trolley_body_ids), :2]
+            out["trolley_xy"] = self.state["xpos"][:, self._trolley_ids, :2]
         return out
 
     def _kill(self, i: int, message: str) -> None:
@@ -257,27 +363,26 @@ class PhysicsPlant:
 
     def fault(self) -> list[str | None]:
         """Per-simulation fault message of this tick (``None`` = healthy); dead ones stay."""
-        s = self.state
-        finite = np.isfinite(s["qpos"]).all(axis=1) & np.isfinite(s["qvel"]).all(axis=1)
-        grew = s["warnings"] - self._warn0
-        zz = s["base_xmat"][:, 8]
-        warned = (grew[:, _WARNING_COLS] > 0).any(axis=1)
-        suspect = self.alive & (~finite | warned | (zz < 0.5) | (s["base_xpos"][:, 2] > 0.5))
-        for i in np.nonzero(suspect)[0]:
-            if not finite[i]:
-                self._kill(int(i), "non-finite state")
+        s, warn0 = self.state, self._warn0
+        assert warn0 is not None  # set by the first read
+        for i in _suspects(s["qpos"], s["qvel"], s["warnings"], warn0, _WARNING_COLS,
+                           s["base_xmat"], s["base_xpos"], self.alive):  # rarely any
+            i = int(i)
+            if not (np.isfinite(s["qpos"][i]).all() and np.isfinite(s["qvel"][i]).all()):
+                self._kill(i, "non-finite state")
                 continue
+            grew, zz = s["warnings"][i] - warn0[i], s["base_xmat"][i, 8]
             for w, text in WARNINGS.items():
-                if grew[i, w] > 0:
+                if grew[w] > 0:
                     where = _WARNING_INFO.get(w, "info")
-                    self._kill(int(i), f"MuJoCo warning: {text} ({where} "
-                                       f"{int(s['warning_info'][i, w])})")
+                    self._kill(i, f"MuJoCo warning: {text} ({where} "
+                                  f"{int(s['warning_info'][i, w])})")
                     break
             if not self.alive[i]:
                 continue
-            if zz[i] < 0.5:
-                tilt = np.degrees(np.arccos(np.clip(zz[i], -1, 1)))
-                self._kill(int(i), f"robot flipped (base tilt {tilt:.0f} deg)")
+            if zz < 0.5:
+                tilt = np.degrees(np.arccos(np.clip(zz, -1, 1)))
+                self._kill(i, f"robot flipped (base tilt {tilt:.0f} deg)")
             elif s["base_xpos"][i, 2] > 0.5:
-                self._kill(int(i), "robot left the floor")
+                self._kill(i, "robot left the floor")
         return list(self.faults)

@@ -40,6 +40,7 @@ tendonpos / tendonvel / tendonlimitfrc of the first coupling), usable on ``mujoc
 output.
 
 Importing this module does not import ``mujoco``; the functions that edit specs import it.
+The force is a numba kernel over the rows (README, deviation 12).
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
+
+from atcr_mj.control.compiled import ufunc_of
 
 if TYPE_CHECKING:
     import mujoco
@@ -142,6 +146,17 @@ def add_hitch_sensors(spec: mujoco.MjSpec, tendons: list[str]) -> tuple[str, ...
     return tuple(names)
 
 
+_F6 = "float64(float64, float64, float64, float64, float64, float64)"
+
+
+@njit(cache=True, inline="always")
+def leg_tension_1(length: float, velocity: float, limit_force: float, rest: float,
+                  stiffness: float, damping: float) -> float:
+    """Tension of one drawbar leg (the scalar kernel of :func:`coupling_tension`)."""
+    side = 1.0 if length > rest else -1.0
+    return stiffness * (length - rest) + damping * velocity + side * limit_force
+
+
 def coupling_tension(
     length: np.ndarray, velocity: np.ndarray, limit_force: np.ndarray, hitch: HitchModel
 ) -> np.ndarray:
@@ -153,9 +168,27 @@ def coupling_tension(
     """
     if hitch.coupling == "rope":
         return np.asarray(limit_force, dtype=float)
-    side = np.where(length > hitch.leg_rest, 1.0, -1.0)
-    return (hitch.leg_stiffness * (length - hitch.leg_rest) + hitch.leg_damping * velocity
-            + side * limit_force)
+    return ufunc_of(leg_tension_1, _F6)(length, velocity, limit_force, hitch.leg_rest,
+                                        hitch.leg_stiffness, hitch.leg_damping)
+
+
+_KIND = {"none": 0.0, "rope": 1.0, "drawbar": 2.0}  # HitchGauge's coupling code
+
+
+class HitchGauge:
+    """:func:`hitch_force` of one scene with its constants resolved once (the sensors'
+    columns, the :class:`HitchModel` as one float vector): what a plant calls per tick."""
+
+    def __init__(self, info: SceneInfo) -> None:
+        h = info.hitch
+        cols = [info.sensor_adr[name] for name in info.hitch_sensor_names]
+        self._cols = np.array(cols, dtype=np.int64).reshape(-1, 3)  # [pos, vel, lim] per leg
+        self._k = np.array([_KIND[h.coupling], h.leg_rest, h.leg_stiffness, h.leg_damping,
+                            h.leg_spread])
+
+    def __call__(self, sensordata: np.ndarray) -> np.ndarray:
+        sd = np.asarray(sensordata, dtype=float)
+        return _hitch(sd if sd.ndim == 2 else sd.reshape(1, -1), self._cols, self._k)
 
 
 def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
@@ -166,24 +199,27 @@ def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
     rope's limit force. Drawbar: the two legs' tensions ``T_l, T_r`` act along the legs,
     whose angle ``g`` at the pin follows from the triangle (``L_l``, ``L_r``, anchor spread
     ``s``): ``cos g = (L_l^2 + L_r^2 - s^2) / (2 L_l L_r)``, ``|F|^2 = T_l^2 + T_r^2 +
-    2 T_l T_r cos g``. Zeros without trolleys.
+    2 T_l T_r cos g``. Zeros without trolleys. (Per tick: :class:`HitchGauge`.)
     """
-    sd = np.atleast_2d(np.asarray(sensordata, dtype=float))
-    hitch = info.hitch
-    if hitch.coupling == "none":
-        return np.zeros(sd.shape[0])
+    return HitchGauge(info)(sensordata)
 
-    def col(name: str) -> np.ndarray:
-        return sd[:, info.sensor_adr[name]]
 
-    names = info.hitch_sensor_names
-    legs = [names[i : i + 3] for i in range(0, len(names), 3)]
-    tension, length = [], []
-    for pos, vel, lim in legs:
-        length.append(col(pos))
-        tension.append(coupling_tension(col(pos), col(vel), col(lim), hitch))
-    if hitch.coupling == "rope":
-        return np.abs(tension[0])
-    (t1, t2), (l1, l2) = tension, length
-    cos_g = np.clip((l1**2 + l2**2 - hitch.leg_spread**2) / (2 * l1 * l2), -1.0, 1.0)
-    return np.sqrt(np.maximum(t1**2 + t2**2 + 2 * t1 * t2 * cos_g, 0.0))
+@njit(cache=True)
+def _hitch(sd, cols, k):  # noqa: ANN001, ANN202
+    """:func:`hitch_force` of every row of ``sd`` (``k``: HitchGauge's constants)."""
+    n = sd.shape[0]
+    out = np.zeros(n)
+    if k[0] == 0.0:  # no trolleys
+        return out
+    for i in range(n):
+        if k[0] == 1.0:  # rope: |limit force|
+            out[i] = np.abs(sd[i, cols[0, 2]])
+            continue
+        l1, l2 = sd[i, cols[0, 0]], sd[i, cols[1, 0]]
+        t1 = leg_tension_1(l1, sd[i, cols[0, 1]], sd[i, cols[0, 2]], k[1], k[2], k[3])
+        t2 = leg_tension_1(l2, sd[i, cols[1, 1]], sd[i, cols[1, 2]], k[1], k[2], k[3])
+        cos_g = (l1 * l1 + l2 * l2 - k[4] * k[4]) / (2.0 * l1 * l2)
+        cos_g = -1.0 if cos_g < -1.0 else (1.0 if cos_g > 1.0 else cos_g)  # NaN stays
+        f2 = t1 * t1 + t2 * t2 + 2.0 * t1 * t2 * cos_g
+        out[i] = np.sqrt(0.0 if f2 < 0.0 else f2)
+    return out

@@ -66,8 +66,10 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from atcr_mj.checks import friction, nonneg, positive
+from atcr_mj.control.compiled import ufunc_of
 from atcr_mj.control.kinematics import yaw_quat
 from atcr_mj.errors import ConfigError
 from atcr_mj.world.assets import ROBOT_ASSET, asset
@@ -360,6 +362,19 @@ def _apply_drive(spec: mujoco.MjSpec, robot: RobotSpec, wheels: Wheels,
         act.ctrlrange = [-cfg.wheel_speed_limit, cfg.wheel_speed_limit]
 
 
+@njit(cache=True, inline="always")
+def clamp_integrator_1(act: float, wheel_qpos: float, wheel_cmd: float, kp: float, ki: float,
+                       torque_limit: float) -> float:
+    """One wheel of :func:`clamp_speed_integrators` (the scalar kernel; NaN propagates, as in
+    ``np.clip``)."""
+    centre = wheel_qpos + kp * wheel_cmd / ki
+    half = torque_limit / ki
+    lo, hi = centre - half, centre + half
+    if act != act or lo != lo or hi != hi:
+        return act + lo + hi  # NaN
+    return hi if act > hi else (lo if act < lo else act)
+
+
 def clamp_speed_integrators(act: np.ndarray, wheel_qpos: np.ndarray, wheel_cmd: np.ndarray,
                             kp, ki, torque_limit) -> np.ndarray:
     """Anti-windup: keep the integral term of each wheel's PI within the torque limit.
@@ -369,11 +384,11 @@ def clamp_speed_integrators(act: np.ndarray, wheel_qpos: np.ndarray, wheel_cmd: 
     ``q*``: ``q* − q ∈ [(Kp ω* − τ_max)/Ki, (Kp ω* + τ_max)/Ki]``. ``act``, ``wheel_qpos`` and
     ``wheel_cmd`` are ``(..., 4)`` arrays (wheel order); gains/limit scalars or broadcastable
     per simulation (``(n, 1)``). Returns the clamped ``act`` (a new array). Call once per
-    control tick, after stepping.
+    control tick, after stepping. The ufunc of :func:`clamp_integrator_1` (one call, no
+    temporaries).
     """
-    centre = wheel_qpos + kp * wheel_cmd / ki
-    half = torque_limit / ki
-    return np.clip(act, centre - half, centre + half)
+    sig = "float64(" + ", ".join(["float64"] * 6) + ")"
+    return ufunc_of(clamp_integrator_1, sig)(act, wheel_qpos, wheel_cmd, kp, ki, torque_limit)
 
 
 def set_robot_pose(spec: mujoco.MjSpec, x: float, y: float, yaw: float,
