@@ -24,23 +24,21 @@ run one after the other, so
 The constants are *conservative* (slower than measured, so that the estimate is an upper
 bound on an idle machine); they were measured on the 2-core development machine with
 ``atcr-mj bench`` and short runs (``run.simulate``, ``simulate_many``,
-``verify.runner.simulate_kinematic``): a single physics ``tow_circle`` run (3 trolleys,
-realistic sensing, 100 Hz control, 5 steps of 2 ms) took 0.93-1.1 ms per tick (about 9-10x
-real time; the bench's Python per tick is 0.99 ms for one run, 1.26 ms for a batch of 32,
-MuJoCo 32 µs per step); 0 / 10 trolleys 0.75 / 1.29 ms, ``observer_rate = physics`` 4.6 ms;
-a kinematic ``paper_circle`` run (1 kHz control, 4 RK4 steps of 0.25 ms) 0.38-0.65 ms per
-tick (about 1.5-2.6x real time), 0.027 ms more per RK4 step, a batch of 64 0.83 ms. The
-model gives 1.55 ms per tick (physics, about 6.5x real time) and 0.74 ms (kinematic, 1.35x);
-it ignores threads and Ray workers (both only make a command faster).
-
+``verify.runner.simulate_kinematic``) once the laws, the sensing model, the mapper and the
+plant's per-tick math were compiled (issue 15): a single physics ``tow_circle`` run (3
+trolleys, realistic sensing, 100 Hz control, 5 steps of 2 ms) took 0.30 ms per tick (about
+34x real time; MuJoCo 32 µs per step, the harness ~0.14 ms); 0 / 10 trolleys 0.17 / 0.63 ms;
+a batch of 32 on one thread 0.53 ms of Python per tick over the bare batch; a kinematic
+``paper_circle`` run (1 kHz control, 4 RK4 steps of 0.25 ms) 0.037 ms per tick (27x real
+time), 0.00024 ms more per RK4 step, a batch of 64 0.24 ms. The model gives 0.67 ms per tick
+(physics, about 15x real time) and 0.084 ms (kinematic, 12x); it ignores threads and Ray
+workers (both only make a command faster) and the kernels' first compile after an install
+(about 10 s, once).
 Limits: a command whose peak (its largest batch plus its rows) needs more than
 :data:`MEMORY_FRACTION` of the physical memory is refused; one whose estimate exceeds
-:data:`WALL_LIMIT_S` needs ``--yes``. Today's normal commands stay inside (estimate,
-and measured): ``compare paper_circle`` (five methods) ~1.5 min (``--no-render`` ~38 s, 17 s);
-``verify tow_circle --samples 128`` with the four paper methods (make demo) ~7.9 min
-(~3 min); the README's 60-run friction sweep ~2.6 min (49 s); ``verify tow_circle`` (256
-samples, five methods with NMPC+ASMDOB) ~27 min, four ~16 min; ``verify paper_circle``
-~2.5 min (four: ~1 min).
+:data:`WALL_LIMIT_S` needs ``--yes``. Today's normal commands stay inside: ``make demo``'s
+compare and verify, the README's sweeps and ``verify tow_circle`` with five methods run
+without ``--yes``.
 The NMPC's solves: a 40 s ``tow_circle`` run measured median 3.8 ms, mean 4.8 ms, p99 13 ms
 per solve (801 solves, +3.6 s of its 10.1 s wall time over PPC+ASMDOB's 6.5 s), so
 :data:`NMPC_SOLVE_S` = 6 ms; ``verify tow_circle --samples 16 --method nmpc+asmdob`` 2.5 s
@@ -65,13 +63,13 @@ MEMORY_FRACTION = 0.5
 """Largest share of the physical memory one command may need (refused beyond)."""
 
 # ------------------------------------------------------------------ wall-time model (s)
-KIN_TICK_S = 0.6e-3  # kinematic: the loop's Python per control tick (measured 0.3-0.5)
-KIN_STEP_S = 0.035e-3  # one RK4 plant step, vectorised over the batch (measured 0.027)
-KIN_SIM_S = 0.01e-3  # each further simulation of a batch, per tick (measured 0.0065)
-PHYS_TICK_S = 1.0e-3  # physics: the loop's Python per control tick (bench: 0.99 ms)
+KIN_TICK_S = 0.08e-3  # kinematic: the loop's Python per control tick (measured 0.037)
+KIN_STEP_S = 0.001e-3  # one RK4 plant step, in the kernel (measured 0.00024)
+KIN_SIM_S = 0.005e-3  # each further simulation of a batch, per tick (measured 0.0032)
+PHYS_TICK_S = 0.2e-3  # physics: the loop's Python per control tick (measured 0.12-0.14)
 PHYS_STEP_S = 0.06e-3  # one 2 ms MuJoCo step of the robot (bench: 32 µs with 3 trolleys)
-PHYS_TROLLEY_STEP_S = 0.01e-3  # per towed trolley and step (0 / 10 trolleys: 0.75 / 1.29 ms)
-PHYS_SIM_S = 0.1e-3  # each simulation's sensing, EKF and mapper per tick
+PHYS_TROLLEY_STEP_S = 0.01e-3  # per towed trolley and step (0 / 10 trolleys: 0.17 / 0.63 ms)
+PHYS_SIM_S = 0.02e-3  # each simulation's sensing, EKF and mapper per tick (0.013)
 NMPC_SOLVE_S = 6e-3  # one NMPC solve (IPOPT, N = 20): tow_circle median 3.8, mean 4.8 ms
 FRAME_S = 1 / 30  # one 640x480 video frame (measured 98 frames/s, EGL llvmpipe); x5 shadows
 ROW_PLAN_S = 10e-3  # planning one sweep/verify row: config copy + validation (measured 5 ms)

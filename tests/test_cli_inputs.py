@@ -32,8 +32,8 @@ CASES = [
     # size caps: memory (always refused), wall time (needs --yes)
     ([*TOW, "--set", "duration=1e9"], 2, "duration: needs ~1.88e+05 GiB of memory"),
     ([*TOW, "--set", "duration=1e5"], 2, "duration: needs ~18.8 GiB of memory"),
-    ([*TOW, "--set", "duration=2e4"], 2,
-     "duration: estimated wall time ~51.7 min (1 run, 2e+06 control ticks"),
+    ([*TOW, "--set", "duration=3e4"], 2,
+     "duration: estimated wall time ~33.5 min (1 run, 3e+06 control ticks"),
     (["compare", "paper_circle", "--no-render", "--set", "duration=1e4"], 2,
      "allowed: --yes to run it anyway"),
     (["sweep", "tow_circle", "--grid", "floor.mu=0.2:0.8:100000000"], 2,
@@ -42,11 +42,11 @@ CASES = [
       "trolley.mass=20:40:1000", "--grid", "robot.mass=40:60:1000"], 2,
      "--grid: needs ~1.49e+04 GiB of memory (1e+09 rows to plan"),
     (["sweep", "tow_circle", "--grid", "floor.mu=0.1:1:30", "--set", "duration=1200"], 2,
-     "--grid: estimated wall time ~35"),
+     "--grid: estimated wall time ~34.2"),
     (["verify", "tow_circle", "--samples", "100000000"], 2, "--samples: needs ~"),
     (["verify", "tow_circle", "--samples", "2000", "--method",
       "ppc+asmdob,ppc+eso,pid+none,smc+none"], 2,
-     "--samples: estimated wall time ~111 min (8000 runs"),
+     "--samples: estimated wall time ~95.4 min (8000 runs"),
     # output paths
     ([*TOW, *SHORT, "--out", "/proc/x"], 2, "--out: /proc/x cannot be created or written"),
     ([*TOW, *SHORT, "--out", ""], 2, "argument --out: must not be empty"),
@@ -148,7 +148,7 @@ def test_input(tmp_path, capsys, monkeypatch, sixteen_gib, argv, code, fragment)
 
 def test_yes_lifts_the_time_limit_never_the_memory_limit(sixteen_gib):
     long_run = scenarios.get("tow_circle")
-    long_run.duration = 2e4
+    long_run.duration = 3e4
     est = budget.estimate([[long_run]])
     assert est.wall_s > budget.WALL_LIMIT_S and est.memory_bytes < budget.memory_limit()
     budget.check(est, "duration", yes=True)

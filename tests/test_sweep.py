@@ -251,6 +251,28 @@ def test_a_raising_chunk_only_loses_its_faulty_row(tmp_path, monkeypatch):
     assert rows[1]["status"] in ("ok", "funnel_violated")
 
 
+def test_default_chunks_bound_the_memory_whatever_the_rows(monkeypatch):
+    from atcr_mj import budget
+    from atcr_mj.sweep.plan import CHUNK_BYTES, expand, make_chunks
+
+    _, rows = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")], repeats=100,
+                     fixed={"duration": 20.0, "trolleys": 3})
+    sizes = [len(c) for c in make_chunks(rows, 0)]
+    assert sum(sizes) == 200 and max(sizes) == 78  # 512 MB / 6.5 MB a 20 s, 3-trolley row
+    assert all(budget.batch_cost([r.cfg for r in c])[1] <= CHUNK_BYTES
+               for c in make_chunks(rows, 0))
+    assert [len(c) for c in make_chunks(rows[:100], 25)] == [25, 25, 25, 25]
+    _, short = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")], repeats=5,
+                      fixed={"duration": 1.0})
+    assert [len(c) for c in make_chunks(short, 0)] == [10]  # small rows: one whole group
+    _, long = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")], repeats=2,
+                     fixed={"duration": 1200.0})  # ~390 MB a row: still one row per CPU
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert [len(c) for c in make_chunks(long, 0)] == [2, 2]
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    assert [len(c) for c in make_chunks(long, 0)] == [4]
+
+
 def test_kinematic_scenario_runs_row_by_row(tmp_path):
     rows = sw.sweep("paper_circle", {"reference.speed": [0.8, 1.0]},
                     [("ppc", "asmdob"), ("pid", "none")], fixed={"duration": "0.2"},

@@ -46,7 +46,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nthread", type=int, help="batch: MuJoCo threads per batch (default: "
                    "one per CPU)")
     p.add_argument("--chunk", type=int, default=0, help="at most N rows per simulate_many "
-                   "call, i.e. per persisted step (0 = a whole batch group)")
+                   "call, i.e. per persisted step (0 = a batch group, split into chunks of "
+                   "~512 MB so the memory stays flat with the rows)")
     p.add_argument("--out", type=path_arg,
                    help="output folder (default renders/<scenario>/sweep)")
     budget.add_yes(p)

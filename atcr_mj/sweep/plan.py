@@ -17,6 +17,7 @@ import copy
 import hashlib
 import itertools
 import json
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -96,10 +97,18 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     return spec, rows
 
 
+CHUNK_BYTES = 512e6
+"""The default chunk's estimated peak (:func:`atcr_mj.budget.batch_cost`): a group of physics
+rows is split into chunks of about this size, so a sweep's memory does not grow with its rows
+(78 rows of tow_circle with 3 trolleys and 20 s; 256 of 5 s), but never below one row per
+CPU, which the batch's threads need to stay busy."""
+
+
 def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
     """Rows grouped by :func:`atcr_mj.run.batch_key` (first-appearance order), split into
-    ``chunk`` rows at most (``0`` = whole groups; kinematic and collection-cycle rows, which
-    run one at a time, default to one per chunk)."""
+    ``chunk`` rows at most. ``0``: groups of physics rows split to :data:`CHUNK_BYTES` each;
+    kinematic and collection-cycle rows, which run one at a time, one per chunk."""
+    from ..budget import batch_cost
     from ..run import batch_key
 
     groups: dict[str, list[Row]] = {}
@@ -107,7 +116,12 @@ def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
         groups.setdefault(batch_key(r.cfg), []).append(r)
     out = []
     for g in groups.values():
-        one = g[0].cfg.engine == "kinematic" or g[0].cfg.dock.enabled
-        size = chunk or (1 if one else len(g))
+        if chunk:
+            size = chunk
+        elif g[0].cfg.engine == "kinematic" or g[0].cfg.dock.enabled:
+            size = 1
+        else:
+            fit = int(CHUNK_BYTES // batch_cost([g[0].cfg])[1])
+            size = max(1, min(len(g), max(fit, os.cpu_count() or 1)))
         out += [g[i:i + size] for i in range(0, len(g), size)]
     return out
