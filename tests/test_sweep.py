@@ -258,7 +258,7 @@ def test_default_chunks_bound_the_memory_whatever_the_rows(monkeypatch):
     _, rows = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")], repeats=100,
                      fixed={"duration": 20.0, "trolleys": 3})
     sizes = [len(c) for c in make_chunks(rows, 0)]
-    assert sum(sizes) == 200 and max(sizes) == 78  # 512 MB / 6.5 MB a 20 s, 3-trolley row
+    assert sum(sizes) == 200 and max(sizes) == 39  # 256 MB / 6.5 MB a 20 s, 3-trolley row
     assert all(budget.batch_cost([r.cfg for r in c])[1] <= CHUNK_BYTES
                for c in make_chunks(rows, 0))
     assert [len(c) for c in make_chunks(rows[:100], 25)] == [25, 25, 25, 25]

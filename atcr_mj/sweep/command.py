@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "one per CPU)")
     p.add_argument("--chunk", type=int, default=0, help="at most N rows per simulate_many "
                    "call, i.e. per persisted step (0 = a batch group, split into chunks of "
-                   "~512 MB so the memory stays flat with the rows)")
+                   "~256 MB so the memory stays flat with the rows)")
     p.add_argument("--out", type=path_arg,
                    help="output folder (default renders/<scenario>/sweep)")
     budget.add_yes(p)

@@ -97,11 +97,12 @@ def expand(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     return spec, rows
 
 
-CHUNK_BYTES = 512e6
+CHUNK_BYTES = 256e6
 """The default chunk's estimated peak (:func:`atcr_mj.budget.batch_cost`): a group of physics
 rows is split into chunks of about this size, so a sweep's memory does not grow with its rows
-(78 rows of tow_circle with 3 trolleys and 20 s; 256 of 5 s), but never below one row per
-CPU, which the batch's threads need to stay busy."""
+(39 rows of tow_circle with 3 trolleys and 20 s, 128 of 5 s), but never below one row per
+CPU, which the batch's threads need to stay busy. Larger chunks buy little: at 39 rows the
+loop's fixed Python per tick (~0.13 ms) is ~2 % of the batch's physics (39 × 0.16 ms)."""
 
 
 def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
