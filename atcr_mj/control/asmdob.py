@@ -36,9 +36,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..checks import nonneg, open_unit, positive
+from .compiled import kernel
 from .discrete import decay
 from .kinematics import wrap_1
 from .switching import sgn_1, sgn_pow_1
@@ -111,13 +111,13 @@ class ASMDOB:
         return self.d_hat.copy(), d_hat_dot
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _mu(sigma: float, c1: float, c2: float, alpha1: float, kd: float, delta: float) -> float:
     """``μ = −c1 σ − c2 sgn^α1(σ) − k_d sgn(σ)`` of one channel."""
     return -c1 * sigma - c2 * sgn_pow_1(sigma, alpha1, delta) - kd * sgn_1(sigma, delta)
 
 
-@njit(cache=True)
+@kernel
 def _update(q, u, started, par, vec, row):  # noqa: ANN001
     """One update of every run with the constants ``par`` (``ASMDOB._par``), the state
     ``vec`` (7, N, 3) and ``row`` (2, N) (see :meth:`ASMDOB.reset`) advanced in place;

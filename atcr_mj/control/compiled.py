@@ -10,9 +10,16 @@ numpy operation (the PPC tick: ~105 µs of numpy calls → ~8 µs). Each kernel 
 constants as one float vector and its state as one array, updated in place: numba's
 dispatch costs ~0.1–0.3 µs per argument.
 
-``cache=True`` keeps the machine code next to the module (``__pycache__``, like Python's
-byte code; numba falls back to a per-user folder where that is read-only): the first run
-after an install compiles for about 5 s, later ones load it in ~30 ms.
+Every kernel is declared with :func:`kernel` (``numba.njit`` with this package's options):
+its machine code is cached next to the module (``__pycache__``, like Python's byte code;
+in numba's per-user folder where that is read-only), so the first run after an install
+compiles for about 10 s and later ones load it in ~30 ms. numba stamps a cache with its own
+module's source only, but a kernel inlines helpers from other modules (``_tick`` inlines
+``switching.sgn_1``, ``funnel.transform_1``, …): after an edit or a ``git pull`` that changes
+only a helper, the caller would load its stale machine code. So the cache of every kernel
+here is stamped with the sources of all the modules that declare kernels
+(:func:`source_stamp`): any change to one recompiles them all. ``error_model="numpy"``: a
+division by zero gives inf/NaN, as the numpy code did, never an exception.
 
 Where numpy code needs the same function on arrays (``sgn``, ``wrap_angle``, …),
 :func:`ufunc_of` builds a numpy ufunc from the kernel's own Python source: no numpy twin.
@@ -25,10 +32,60 @@ formulas in the last bits (README, deviation 12).
 from __future__ import annotations
 
 import functools
+import hashlib
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import vectorize
+from numba import njit, vectorize
+from numba.core import caching
+
+PACKAGE = Path(__file__).resolve().parents[1]  # atcr_mj/
+
+
+@functools.cache
+def source_stamp() -> str:
+    """sha256 of every module of the package that declares kernels (its text uses
+    :func:`kernel` or :func:`ufunc_of`), with their paths: the stamp of every kernel's cache."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        text = path.read_bytes()
+        if path.name == "compiled.py" or b"@kernel" in text or b"ufunc_of(" in text:
+            digest.update(str(path.relative_to(PACKAGE)).encode() + b"\0" + text)
+    return digest.hexdigest()
+
+
+class _PackageStamp:
+    """A numba cache locator for this package's functions: numba's own locator, but stamped
+    with :func:`source_stamp` rather than the function's own file."""
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if not Path(py_file).resolve().is_relative_to(PACKAGE):
+            return None  # anybody else's function: numba's locators as usual
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+    def get_source_stamp(self) -> str:
+        return source_stamp()
+
+
+class _InTree(_PackageStamp, caching.InTreeCacheLocator):
+    pass
+
+
+class _UserWide(_PackageStamp, caching.UserWideCacheLocator):
+    pass
+
+
+caching.CacheImpl._locator_classes[:0] = [_InTree, _UserWide]
+
+
+def kernel(fn: Callable | None = None, **options: Any) -> Any:
+    """``numba.njit(cache=True, error_model="numpy", **options)``: how every kernel of the
+    package is declared (``@kernel`` or ``@kernel(inline="always")``; module docstring)."""
+    options = {"cache": True, "error_model": "numpy", **options}
+    return njit(**options) if fn is None else njit(**options)(fn)
 
 
 @functools.cache

@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
+from .compiled import kernel
 from .kinematics import wrap_1
 from .reference import RefSample
 
@@ -61,13 +61,13 @@ class Controller(Protocol):
 PHI_DOT_MODES = ("analytic", "filter")
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def error_rate_1(th: float, v: float, dh: float, rv: float, axis: int) -> float:
     """Axis ``axis`` (0: x, 1: y) of :func:`model_error_rate` for one run."""
     return (v * (np.cos(th) if axis == 0 else np.sin(th)) + dh) - rv
 
 
-@njit(cache=True)
+@kernel
 def _error_rate_batch(q: Array, u: Array, d_hat: Array, rv: Array) -> Array:
     n = q.shape[0]
     out = np.empty((n, 2))
@@ -83,7 +83,7 @@ def model_error_rate(q: Array, u: Array, d_hat: Array, ref: RefSample) -> Array:
     return _error_rate_batch(q, u, d_hat, ref.v)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def shape_1(m0: float, m1: float, md0: float, md1: float, phi_prev: float, phi_f: float,
             first: bool, analytic: bool, m_min2: float, tau: float, a: float
             ) -> tuple[float, float, float, float]:
@@ -102,7 +102,7 @@ def shape_1(m0: float, m1: float, md0: float, md1: float, phi_prev: float, phi_f
     return v, phi, phi_dot, phi_f
 
 
-@njit(cache=True)
+@kernel
 def _shape_batch(m: Array, m_dot: Array, state: Array, par: Array, first: bool) -> Array:
     """:func:`shape_1` per run with the constants ``par`` (:attr:`HeadingShaper.params`);
     updates ``state = [φ, φ_f]`` (2, N) in place and returns ``[v, φ, φ̇]`` ``(3, N)``."""

@@ -36,10 +36,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..checks import open_unit
 from ..errors import ConfigError
+from .compiled import kernel
 
 Array = np.ndarray
 
@@ -109,7 +109,7 @@ class Funnel:
         self.k = np.asarray(cfg.k_rho, dtype=float)
         self.eps = np.asarray(cfg.eps, dtype=float)
         self.r_max = float(cfg.r_max)
-        # the time grid of prepare(): {t: row}, the (T, 6, 3) table of _consts' values
+        # the time grid of prepare(): {t: row}, the (T, 6, 3) table of consts' values
         self._grid: tuple[dict[float, int], Array] | None = None
 
     def _decay(self, t: float) -> Array:
@@ -139,7 +139,7 @@ class Funnel:
         """Evaluate the transform's time-only constants at all control ``times`` at once and
         return ``ρ`` there, ``(T, 3)``. A tick at one of these times then looks them up
         instead of forming them (a dozen numpy calls on 3-vectors per tick); other times
-        are still computed on demand. The table holds the same floats as :meth:`_consts`:
+        are still computed on demand. The table holds the same floats as :meth:`consts`:
         the same element-wise expressions, broadcast over the grid (numpy's ``exp`` does
         not depend on the array's length or layout)."""
         t = np.maximum(np.asarray(times, dtype=float), 0.0)
@@ -172,10 +172,6 @@ class Funnel:
         """:meth:`consts` of ``axes``, as a tuple of six arrays."""
         return tuple(self.consts(t)[:, axes])
 
-    def rho_ddot_of(self, t: float, axes: slice) -> Array:
-        """``ρ̈(t)[axes]`` (from :meth:`prepare`'s table like the transform's constants)."""
-        return self._consts(t, axes)[2]
-
     def transform(self, e: Array, t: float, axes: slice = slice(None)) -> FunnelState:
         """``η``, ``Λ``, ``Φ`` of eq. (22) for errors ``e`` (N, 3), with the exit policy.
 
@@ -190,7 +186,7 @@ class Funnel:
         return FunnelState(c[0], c[1], eta, Lam, Phi, r, margin, violated, clipped)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def transform_1(e: float, er: float, er2: float, neps_rho_dot: float, r_max: float
                 ) -> tuple[float, float, float, float, float, bool, bool]:
     """The transform of one error ``e`` given ``ε ρ``, ``(ε ρ)²``, ``−ε ρ̇`` of its axis:
@@ -206,7 +202,7 @@ def transform_1(e: float, er: float, er2: float, neps_rho_dot: float, r_max: flo
     return np.arctanh(r), er / den, neps_rho_dot * ec / den, r, 1.0 - a, violated, clipped
 
 
-@njit(cache=True)
+@kernel
 def _transform_batch(e: Array, c: Array, r_max: float) -> Array:
     """:func:`transform_1` over ``e`` (N, A) with the constants ``c`` (6, A): ``(7, N, A)``."""
     n, na = e.shape

@@ -12,14 +12,13 @@ All functions take batched arrays with a leading axis ``N``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from .compiled import ufunc_of
+from .compiled import kernel, ufunc_of
 
 Array = np.ndarray
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def wrap_1(a: float) -> float:
     """Wrap an angle to ``[-π, π)`` (the scalar kernel; :func:`wrap_angle` is its ufunc)."""
     return (a + np.pi) % (2.0 * np.pi) - np.pi

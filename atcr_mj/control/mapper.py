@@ -28,9 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..checks import friction, nonneg, positive
+from .compiled import kernel
 
 Array = np.ndarray
 
@@ -144,14 +144,14 @@ class WheelMapper:
 # kernels loop over the batch's rows with them (a row's floats never depend on N).
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _side_1(v: float, w: float, sign: float, chi: float, b: float, r: float) -> float:
     """``ω_{l,r} = (v ∓ ω χ b / 2) / r`` (``sign`` −1 left, +1 right): the inverse ICR map."""
     half = 0.5 * chi * b * w
     return (v - half) / r if sign < 0 else (v + half) / r
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _unicycle_row(wl: float, wr: float, chi: float, b: float, r: float,
                   out: Array, i: int) -> None:
     """``v = (V_r + V_l) / 2``, ``ω = (V_r − V_l) / (χ b)`` with ``V = r ω_wheel``, into row i."""
@@ -160,19 +160,19 @@ def _unicycle_row(wl: float, wr: float, chi: float, b: float, r: float,
     out[i, 1] = (vr - vl) / (chi * b)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _min(a: float, b: float) -> float:
     """``np.minimum``: NaN propagates."""
     return a if (a < b or a != a) else b
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _max(a: float, b: float) -> float:
     """``np.maximum``: NaN propagates."""
     return a if (a > b or a != a) else b
 
 
-@njit(cache=True)
+@kernel
 def _sides(u, chi, k):  # noqa: ANN001, ANN202
     """Unlimited ``[ω_l, ω_r]`` of every row."""
     n = u.shape[0]
@@ -183,7 +183,7 @@ def _sides(u, chi, k):  # noqa: ANN001, ANN202
     return out
 
 
-@njit(cache=True)
+@kernel
 def _unicycle(sides, chi, k):  # noqa: ANN001, ANN202
     """``(v, ω)`` of every row's ``[ω_l, ω_r]``."""
     n = sides.shape[0]
@@ -193,7 +193,7 @@ def _unicycle(sides, chi, k):  # noqa: ANN001, ANN202
     return out
 
 
-@njit(cache=True)
+@kernel
 def _map(u, prev, chi, k, wheel_side):  # noqa: ANN001, ANN202
     """The limited command of every row (module docstring); ``prev`` advanced in place.
 

@@ -62,9 +62,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..checks import choice, nonneg, open_unit, positive
+from .compiled import kernel
 from .controller import PHI_DOT_MODES, ControlOutput, HeadingShaper, error_rate_1, shape_1
 from .funnel import Funnel, FunnelState, transform_1
 from .kinematics import wrap_1
@@ -109,12 +109,12 @@ class PPCConfig:
         choice(prefix + "form", self.form, PPC_FORMS)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _H(eta: float, k1: float, k2: float, k3: float, p: float, delta: float) -> float:
     return k1 * eta + k2 * sgn_pow_1(eta, p, delta) + k3 * sgn_1(eta, delta)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _dH(eta: float, k1: float, k2: float, k3: float, p: float, delta: float, floor: float
         ) -> float:
     out = k1 + k2 * d_sgn_pow_1(eta, p, delta, floor)
@@ -122,7 +122,7 @@ def _dH(eta: float, k1: float, k2: float, k3: float, p: float, delta: float, flo
     return out + k3 * d_sgn_1(eta, delta) if delta > 0 else out
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def planar_1(e, c, j, rv, ra, dh, dhd, ed_in, has_ed, k1, k2, k3, p, delta, floor, barrier,
              eps, r_max):  # noqa: ANN001 (scalars; typed by numba)
     """Step 1 on axis ``j`` (0: x, 1: y) of one run, either form: ``m, ṁ`` and the funnel's
@@ -158,7 +158,7 @@ def planar_1(e, c, j, rv, ra, dh, dhd, ed_in, has_ed, k1, k2, k3, p, delta, floo
 _K1, _K2, _K3, _EPS, _P, _DELTA, _FLOOR, _BARRIER, _RMAX = 0, 3, 6, 9, 12, 13, 14, 15, 16
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _planar_axis(e, c, j, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
     """:func:`planar_1` on axis ``j`` with the constants of ``law``."""
     return planar_1(e, c, j, rv, ra, dh, dhd, ed, has_ed, law[_K1 + j], law[_K2 + j],
@@ -166,7 +166,7 @@ def _planar_axis(e, c, j, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
                     law[_EPS + j], law[_RMAX])
 
 
-@njit(cache=True)
+@kernel
 def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
     """:func:`planar_1` over the runs and axes: ``(9, N, 2)`` (see :meth:`PPC.planar`)."""
     n = e_xy.shape[0]
@@ -182,7 +182,7 @@ def _planar_batch(e_xy, c, rv, ra, dh, dhd, ed, has_ed, law):  # noqa: ANN001
     return out
 
 
-@njit(cache=True)
+@kernel
 def _tick(q, c, rp, rv, ra, dh, dhd, u_prev, has_prev, law, shaper, sh_par, first
           ):  # noqa: ANN001
     """One control tick of every run (see :meth:`PPC.__call__`): updates the shaper's state

@@ -9,9 +9,8 @@ default everywhere) is the paper's exact form.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from .compiled import ufunc_of
+from .compiled import kernel, ufunc_of
 
 Array = np.ndarray
 
@@ -20,7 +19,7 @@ Array = np.ndarray
 # (:func:`~atcr_mj.control.compiled.ufunc_of`: no numpy twin).
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def sgn_1(x: float, delta: float) -> float:
     """``sign(x)`` (numpy's: 0 at 0, NaN at NaN), or ``tanh(x/δ)`` with ``δ > 0``."""
     if delta > 0:
@@ -32,19 +31,19 @@ def sgn_1(x: float, delta: float) -> float:
     return 0.0 if x == 0 else x
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def sgn_pow_1(x: float, a: float, delta: float) -> float:
     return np.abs(x) ** a * sgn_1(x, delta)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def d_sgn_1(x: float, delta: float) -> float:
     if delta > 0:
         return (1.0 - np.tanh(x / delta) ** 2) / delta
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def d_sgn_pow_1(x: float, a: float, delta: float, floor: float) -> float:
     ax = np.abs(x)
     if not (ax >= floor or ax != ax):  # np.maximum(|x|, floor): NaN propagates

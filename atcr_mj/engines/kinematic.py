@@ -9,8 +9,8 @@ RK4 stages. Optional input saturation (``limits.v_max``, ``limits.w_max``) clips
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..control.compiled import kernel
 from ..control.disturbance import Disturbance
 
 Array = np.ndarray
@@ -98,7 +98,7 @@ class KinematicPlant:
         return [None if f else "non-finite state" for f in ok]
 
 
-@njit(cache=True)
+@kernel
 def _rk4(q: Array, u: Array, ds: Array, steps: int, dt: float) -> Array:
     """``steps`` RK4 steps of each run from ``q`` (N, 3) under ``u`` (N, 2); stage ``j`` of a
     step at ``t_k + (j/2) dt`` uses ``ds[2k + j]`` (the midpoint's two stages share one)."""

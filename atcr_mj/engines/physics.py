@@ -47,9 +47,8 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from numba import njit
 
-from ..control.compiled import ufunc_of
+from ..control.compiled import kernel, ufunc_of
 from ..control.kinematics import wrap_1
 from ..errors import ConfigError
 from ..world.couplings import HitchGauge
@@ -77,7 +76,7 @@ _WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
 }
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def yaw_1(w: float, x: float, y: float, z: float) -> float:
     """Yaw of the quaternion ``[w, x, y, z]`` (the scalar kernel of :func:`yaw_of_quat`)."""
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -100,7 +99,7 @@ def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
                    np.asarray(u, dtype=float), float(h))
 
 
-@njit(cache=True)
+@kernel
 def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
     """:func:`period_disturbance` of every row."""
     n = q0.shape[0]
@@ -118,7 +117,7 @@ def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
     return out
 
 
-@njit(cache=True)
+@kernel
 def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
     """The plant's per-row reading of a stepped state (``PhysicsPlant._read``).
 
@@ -151,7 +150,7 @@ def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
     return q, rate, vb, speed, torque, slip
 
 
-@njit(cache=True)
+@kernel
 def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN202
     """Measured / applied ω where ``|ω_app| > 0.1`` (NaN elsewhere) and the saturation flag
     (the mapper limited the command, or a wheel's torque is at 99 % of its limit)."""
@@ -167,7 +166,7 @@ def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN
     return ratio, sat
 
 
-@njit(cache=True)
+@kernel
 def _clamp_rows(act, qpos, wq, cmd, drive):  # noqa: ANN001, ANN202
     """:func:`~atcr_mj.world.robot.clamp_speed_integrators` of every row: ``act`` and
     ``cmd`` (N, W), the wheels' ``qpos`` columns ``wq``, ``drive`` = ``[Kp, Ki, W torque
@@ -181,7 +180,7 @@ def _clamp_rows(act, qpos, wq, cmd, drive):  # noqa: ANN001, ANN202
     return out
 
 
-@njit(cache=True)
+@kernel
 def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
     """Rows of live runs with a possible fault: a non-finite state, a grown warning counter
     of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m; :meth:`fault` names it."""

@@ -77,8 +77,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..control.compiled import kernel
 from ..control.kinematics import wrap_1
 
 Array = np.ndarray
@@ -99,7 +99,7 @@ def consts(h: float, var_rates: tuple[float, float, float, float],
                      qw2 * h, qb2 * h, r_diag[0], r_diag[1], r_diag[2]], dtype=float)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _predict_1(s0, P0, s1, P1, v, g, c):  # noqa: ANN001
     """One simulation's prediction ``(s0, P0) → (s1, P1)`` (``(4,)``, ``(4, 4)``, distinct).
 
@@ -150,7 +150,7 @@ def _predict_1(s0, P0, s1, P1, v, g, c):  # noqa: ANN001
     P1[3, 3] += c[_QB2H]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _update_1(s, P, z, c, K, A, T):  # noqa: ANN001
     """One simulation's pose-fix update of ``(s, P)`` in place (``K`` (4, 3), ``A``, ``T``
     (4, 4): scratch). ``S⁻¹`` = adjugate / determinant; ``K = P Hᵀ S⁻¹``; Joseph form
@@ -191,7 +191,7 @@ def _update_1(s, P, z, c, K, A, T):  # noqa: ANN001
             P[m, r] = p
 
 
-@njit(cache=True)
+@kernel
 def _predict_step(S, P, U, src, dst, v, g, c):  # noqa: ANN001
     """Every simulation's prediction from ring slot ``src`` into slot ``dst`` (``S`` (M, N, 4),
     ``P`` (M, N, 4, 4)), storing the inputs ``(v, g)`` in ``U[dst]`` (``U`` (M, N, 2))."""
@@ -201,7 +201,7 @@ def _predict_step(S, P, U, src, dst, v, g, c):  # noqa: ANN001
         _predict_1(S[src, i], P[src, i], S[dst, i], P[dst, i], v[i], g[i], c)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _fuse(S, P, U, z, c, k_fix, k_now):  # noqa: ANN001
     """Every simulation's update with the fix ``z`` (N, 3) at the ring slot of tick ``k_fix``,
     then the re-propagation ``k_fix + 1 … k_now`` with the buffered inputs (none when

@@ -47,8 +47,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, vectorize
 
+from ..control.compiled import kernel, ufunc_of
 from ..control.kinematics import wrap_angle
 from .config import SensingConfig
 
@@ -60,13 +60,11 @@ FIX_BLOCK = 64
 """Fixes' worth of noise drawn per generator at a time."""
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _count_1(angle: float, scale: float) -> float:
-    """``⌊φ · cpr / 2π⌋`` of one wheel (``scale = cpr / 2π``)."""
-    return math.floor(angle * scale)
-
-
-_count_u = vectorize(["float64(float64, float64)"], cache=True)(_count_1.py_func)
+    """``⌊φ · cpr / 2π⌋`` of one wheel (``scale = cpr / 2π``), a float: ``np.floor`` keeps a
+    NaN or inf angle NaN or inf (``math.floor`` would make it an int64, −2⁶³)."""
+    return np.floor(angle * scale)
 
 
 def encoder_counts(wheel_angle: Array, cpr: int) -> Array:
@@ -75,7 +73,8 @@ def encoder_counts(wheel_angle: Array, cpr: int) -> Array:
     Kept in float64 (exact up to 2⁵³ counts) so that a NaN row stays NaN instead of becoming
     an arbitrary integer.
     """
-    return _count_u(np.asarray(wheel_angle, dtype=float), cpr / (2.0 * math.pi))
+    return ufunc_of(_count_1, "float64(float64, float64)")(np.asarray(wheel_angle, dtype=float),
+                                                          cpr / (2.0 * math.pi))
 
 
 ATCR_LEFT: tuple[bool, ...] = (True, False, True, False)
@@ -99,7 +98,7 @@ def _side_consts(left: tuple[bool, ...], cpr: int, radius: float, h: float = 1.0
     return out
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _sides_1(d, c):  # noqa: ANN001
     """``(Δs_l, Δs_r)`` of one simulation from its count increments ``d`` (W,): each side's
     increments summed in wheel order, times ``2π r / cpr`` over its wheel count."""
@@ -115,7 +114,7 @@ def _sides_1(d, c):  # noqa: ANN001
     return c[_STEP_L] * sum_l, c[_STEP_R] * sum_r
 
 
-@njit(cache=True)
+@kernel
 def _sides(dcounts, c):  # noqa: ANN001
     """:func:`_sides_1` of every row of ``dcounts`` (N, W), as ``(2, N)``."""
     out = np.empty((2, dcounts.shape[0]))
@@ -133,7 +132,7 @@ def side_distances(dcounts: Array, cpr: int, radius: float,
     return out[0], out[1]
 
 
-@njit(cache=True)
+@kernel
 def _measure(wheel_angle, yaw_rate, n_gyro, bias, counts, rate, c, started):  # noqa: ANN001
     """Every simulation's encoder counts and, after the first tick (``started``), the
     period's odometric speed ``v = (Δs_l + Δs_r) / 2h`` and gyro reading

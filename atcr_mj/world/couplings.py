@@ -49,9 +49,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
-from atcr_mj.control.compiled import ufunc_of
+from atcr_mj.control.compiled import kernel, ufunc_of
 
 if TYPE_CHECKING:
     import mujoco
@@ -149,7 +148,7 @@ def add_hitch_sensors(spec: mujoco.MjSpec, tendons: list[str]) -> tuple[str, ...
 _F6 = "float64(float64, float64, float64, float64, float64, float64)"
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def leg_tension_1(length: float, velocity: float, limit_force: float, rest: float,
                   stiffness: float, damping: float) -> float:
     """Tension of one drawbar leg (the scalar kernel of :func:`coupling_tension`)."""
@@ -204,7 +203,7 @@ def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
     return HitchGauge(info)(sensordata)
 
 
-@njit(cache=True)
+@kernel
 def _hitch(sd, cols, k):  # noqa: ANN001, ANN202
     """:func:`hitch_force` of every row of ``sd`` (``k``: HitchGauge's constants)."""
     n = sd.shape[0]

@@ -39,7 +39,7 @@ Wheel drive. Each wheel has a servo motor behind a gearbox, modelled as
   only absolutely, and an integrator state relative to the wheel angle cannot be clamped
   inside MuJoCo without extra bodies; :func:`clamp_speed_integrators` clamps
   ``|q* − q| ≤ wheel_torque_limit / Ki`` (the integral never asks for more than the limit)
-  and is meant to be called by the engine once per control tick (vectorised, a few µs).
+  once per control tick (the engine runs its kernel, :func:`clamp_integrator_1`, per row).
 * **tyre compliance** (opt-in, ``tyre_stiffness > 0``): the contact softness stands for the
   tyre's radial stiffness ``K`` and damping ``c``: MuJoCo's direct ``solref = (−K/m_w,
   −c/m_w)`` with ``m_w`` the sprung mass per wheel and ``solimp d0 = dw`` (so the contact's
@@ -66,10 +66,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from atcr_mj.checks import friction, nonneg, positive
-from atcr_mj.control.compiled import ufunc_of
+from atcr_mj.control.compiled import kernel, ufunc_of
 from atcr_mj.control.kinematics import yaw_quat
 from atcr_mj.errors import ConfigError
 from atcr_mj.world.assets import ROBOT_ASSET, asset
@@ -362,7 +361,7 @@ def _apply_drive(spec: mujoco.MjSpec, robot: RobotSpec, wheels: Wheels,
         act.ctrlrange = [-cfg.wheel_speed_limit, cfg.wheel_speed_limit]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def clamp_integrator_1(act: float, wheel_qpos: float, wheel_cmd: float, kp: float, ki: float,
                        torque_limit: float) -> float:
     """One wheel of :func:`clamp_speed_integrators` (the scalar kernel; NaN propagates, as in
