@@ -267,10 +267,14 @@ def test_default_chunks_bound_the_memory_whatever_the_rows(monkeypatch):
     assert [len(c) for c in make_chunks(short, 0)] == [10]  # small rows: one whole group
     _, long = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")], repeats=2,
                      fixed={"duration": 1200.0})  # ~390 MB a row: still one row per CPU
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
     assert [len(c) for c in make_chunks(long, 0)] == [2, 2]
-    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
     assert [len(c) for c in make_chunks(long, 0)] == [4]
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(64)))
+    _, longer = expand("tow_circle", {"floor.mu": [0.3, 0.9]}, [("ppc", "asmdob")],
+                       repeats=10, fixed={"duration": 1200.0})
+    assert [len(c) for c in make_chunks(longer, 0)] == [8, 8, 4]  # a big host: still 8 rows
 
 
 def test_kinematic_scenario_runs_row_by_row(tmp_path):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import time
 from collections.abc import Iterator
 
@@ -69,10 +70,19 @@ def release_freed_memory() -> None:
     inside the brk heap, and small live blocks land between those holes: without a trim the
     free-but-resident pages grow the RSS with the rows while glibc's in-use bytes stay flat
     (400 rows of 20 s, 25 a chunk: 249 → 600 MB between chunks; trimmed 165 → 180 MB)."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+@functools.cache
+def _malloc_trim():  # noqa: ANN202
+    """glibc's ``malloc_trim``, looked up once (``find_library`` runs a subprocess), or
+    ``None`` where there is none (macOS, musl)."""
     try:
-        ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to trim
-        pass
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return None
 
 
 def run_chunks(chunks: list[list[Row]], nthread: int = 1

@@ -47,10 +47,11 @@ def sweep(scenario: str, grid: dict[str, list], methods: list[tuple[str, str]],
     ``repeats`` runs each point with seeds ``seed, seed + 1, …``, ``fixed`` are ``--set``
     overrides of every run. ``backend`` is ``"batch"`` (this process, ``nthread`` MuJoCo
     threads, default one per CPU) or ``"ray"`` (``workers`` local CPUs, or the cluster at
-    ``address``). ``chunk`` caps the rows of one simulate_many call (0 = a whole batch group;
-    Ray: enough chunks for 2 per worker). ``on_chunk`` gets the records of each finished
-    chunk. ``planned``: :func:`~atcr_mj.sweep.plan.expand`'s result for these same arguments,
-    if the caller already has it (the CLI's budget check), so the rows are not planned twice.
+    ``address``). ``chunk`` caps the rows of one simulate_many call (0 = a batch group in
+    ~256 MB chunks; Ray: enough chunks for 2 per worker). ``on_chunk`` gets the records of
+    each finished chunk. ``planned``: :func:`~atcr_mj.sweep.plan.expand`'s result for these
+    same arguments, if the caller already has it (the CLI's budget check), so the rows are
+    not planned twice.
     See :mod:`atcr_mj.sweep` for the resume protocol.
     """
     ray_backend.check_backend(backend, workers)
@@ -85,7 +86,8 @@ def run(out: Path, spec: dict, rows: list[Row], run_chunks: RunChunks, chunk: in
         progress: bool = False, on_chunk: Callable[[list[dict]], None] | None = None,
         figures: bool = True) -> list[dict]:
     """Resume the sweep ``spec`` of ``rows`` in ``out`` with the backend ``run_chunks``
-    (``chunk`` rows at most per chunk, 0 = whole batch groups); all records in row order.
+    (``chunk`` rows at most per chunk, 0 = :func:`~atcr_mj.sweep.plan.make_chunks`'
+    default); all records in row order.
     ``figures=False`` never renders the heatmaps (``atcr-mj bench`` times the rest)."""
     with Store(out, spec) as store:
         done = store.finished({r.id for r in rows})

@@ -105,6 +105,14 @@ CPU, which the batch's threads need to stay busy. Larger chunks buy little: at 3
 loop's fixed Python per tick (~0.13 ms) is ~2 % of the batch's physics (39 × 0.16 ms)."""
 
 
+def _threads() -> int:
+    """The CPUs this process may use (its affinity, so a container's share, not the host's),
+    at most 8: the floor of a default chunk, so that very long rows still keep the batch's
+    threads busy without multiplying the chunk's memory by a big host's CPU count."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return min(8, cpus or 1)
+
+
 def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
     """Rows grouped by :func:`atcr_mj.run.batch_key` (first-appearance order), split into
     ``chunk`` rows at most. ``0``: groups of physics rows split to :data:`CHUNK_BYTES` each;
@@ -123,6 +131,6 @@ def make_chunks(rows: list[Row], chunk: int) -> list[list[Row]]:
             size = 1
         else:
             fit = int(CHUNK_BYTES // batch_cost([g[0].cfg])[1])
-            size = max(1, min(len(g), max(fit, os.cpu_count() or 1)))
+            size = max(1, min(len(g), max(fit, _threads())))
         out += [g[i:i + size] for i in range(0, len(g), size)]
     return out

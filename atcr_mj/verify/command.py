@@ -132,7 +132,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", help="ray: join this cluster instead of starting one")
     p.add_argument("--nthread", type=int, help="batch: MuJoCo threads (default one per CPU)")
     p.add_argument("--chunk", type=int, default=0, help="at most N rows per batched call "
-                   "(0 = a whole batch group)")
+                   "(0 = a batch group, split into chunks of ~256 MB)")
     p.add_argument("--out", type=path_arg,
                    help="output folder (default renders/<scenario>/verify)")
     budget.add_yes(p)
