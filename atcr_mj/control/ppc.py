@@ -191,9 +191,9 @@ def _tick(q, c, rp, rv, ra, dh, dhd, u_prev, has_prev, law, shaper, sh_par, firs
     n = q.shape[0]
     out = np.empty((n, 9))
     p, delta, r_max = law[_P], law[_DELTA], law[_RMAX]
+    mj, mdj = np.empty(2), np.empty(2)  # one row's m and ṁ, reused row after row
     for i in range(n):
         ir = i if rp.shape[0] > 1 else 0
-        mj, mdj = np.empty(2), np.empty(2)
         for j in range(2):
             e = q[i, j] - rp[ir, j]
             ed = error_rate_1(q[i, 2], u_prev[i if has_prev else 0, 0], dh[i, j], rv[ir, j],
