@@ -28,7 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from .compiled import kernel
-from .kinematics import wrap_1
+from .kinematics import unwrap_1
 from .reference import RefSample
 
 Array = np.ndarray
@@ -90,7 +90,7 @@ def shape_1(m0: float, m1: float, md0: float, md1: float, phi_prev: float, phi_f
     """One run of :class:`HeadingShaper`: ``v, φ, φ̇`` and the filter's next ``φ_f``."""
     n2 = m0 * m0 + m1 * m1
     ok = n2 > m_min2
-    phi = phi_prev + wrap_1(np.arctan2(m1, m0) - phi_prev) if ok else phi_prev
+    phi = unwrap_1(np.arctan2(m1, m0), phi_prev) if ok else phi_prev
     if analytic:
         phi_dot = (m0 * md1 - m1 * md0) / max(n2, 1e-300) if ok else 0.0
     else:

@@ -59,6 +59,12 @@ def unicycle_rhs(q: Array, u: Array, d: Array) -> Array:
     return T_times_u(q[..., 2], u) + d
 
 
+@kernel(inline="always")
+def unwrap_1(angle: float, previous: float) -> float:
+    """``angle + 2πk`` closest to ``previous`` (the scalar kernel of :func:`unwrap_towards`)."""
+    return previous + wrap_1(angle - previous)
+
+
 def unwrap_towards(angle: Array, previous: Array | float) -> Array:
     """Return ``angle + 2πk`` closest to ``previous`` (keeps a wrapped angle continuous)."""
-    return previous + wrap_angle(angle - previous)
+    return ufunc_of(unwrap_1, "float64(float64, float64)")(angle, previous)

@@ -49,7 +49,7 @@ import mujoco
 import numpy as np
 
 from ..control.compiled import kernel, ufunc_of
-from ..control.kinematics import wrap_1
+from ..control.kinematics import unwrap_1
 from ..errors import ConfigError
 from ..world.couplings import HitchGauge
 from ..world.robot import clamp_integrator_1
@@ -133,7 +133,7 @@ def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
     speed, torque, slip = np.empty((n, nw)), np.empty((n, nw)), np.empty((n, nw))
     for i in range(n):
         yaw = yaw_1(qpos[i, a + 3], qpos[i, a + 4], qpos[i, a + 5], qpos[i, a + 6])
-        th = theta[i] + wrap_1(yaw - theta[i])  # unwrap_towards: continuous heading
+        th = unwrap_1(yaw, theta[i])  # the continuous heading
         theta[i] = th
         q[i, 0], q[i, 1], q[i, 2] = qpos[i, a], qpos[i, a + 1], th
         rate[i] = qvel[i, d + 5]  # free joint: body-frame angular velocity
