@@ -88,6 +88,18 @@ def kernel(fn: Callable | None = None, **options: Any) -> Any:
     return njit(**options) if fn is None else njit(**options)(fn)
 
 
+@kernel(inline="always")
+def np_min(a: float, b: float) -> float:
+    """``np.minimum`` of two floats in a kernel: a NaN propagates (Python's ``min`` drops it)."""
+    return a if (a < b or a != a) else b
+
+
+@kernel(inline="always")
+def np_max(a: float, b: float) -> float:
+    """``np.maximum`` of two floats in a kernel: a NaN propagates."""
+    return a if (a > b or a != a) else b
+
+
 @functools.cache
 def ufunc_of(kernel: Any, signature: str) -> np.ufunc:
     """The numpy ufunc numba builds from ``kernel`` (an ``@njit`` function) for ``signature``

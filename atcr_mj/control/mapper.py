@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import friction, nonneg, positive
-from .compiled import kernel
+from .compiled import kernel, np_max, np_min
 
 Array = np.ndarray
 
@@ -160,18 +160,6 @@ def _unicycle_row(wl: float, wr: float, chi: float, b: float, r: float,
     out[i, 1] = (vr - vl) / (chi * b)
 
 
-@kernel(inline="always")
-def _min(a: float, b: float) -> float:
-    """``np.minimum``: NaN propagates."""
-    return a if (a < b or a != a) else b
-
-
-@kernel(inline="always")
-def _max(a: float, b: float) -> float:
-    """``np.maximum``: NaN propagates."""
-    return a if (a > b or a != a) else b
-
-
 @kernel
 def _sides(u, chi, k):  # noqa: ANN001, ANN202
     """Unlimited ``[ω_l, ω_r]`` of every row."""
@@ -217,21 +205,21 @@ def _map(u, prev, chi, k, wheel_side):  # noqa: ANN001, ANN202
             p = prev[i, j]
             if np.abs(w[j]) > 1e-12:
                 a, c = (p - dv) / w[j], (p + dv) / w[j]
-                lo_s = _min(a, c)
-                hi_s = _min(_max(a, c), w_max / np.abs(w[j]))
+                lo_s = np_min(a, c)
+                hi_s = np_min(np_max(a, c), w_max / np.abs(w[j]))
             else:  # a zero command is feasible iff |p| <= dv
                 lo_s = np.inf if np.abs(p) > dv else -np.inf
                 hi_s = np.inf
-            lo_j = lo_s if j == 0 else _max(lo_j, lo_s)
-            hi_j = hi_s if j == 0 else _min(hi_j, hi_s)
-        lo, hi = _max(lo_j, 0.0), _min(hi_j, 1.0)
+            lo_j = lo_s if j == 0 else np_max(lo_j, lo_s)
+            hi_j = hi_s if j == 0 else np_min(hi_j, hi_s)
+        lo, hi = np_max(lo_j, 0.0), np_min(hi_j, 1.0)
         ok = lo <= hi
-        s = _min(_max(hi, 0.0), 1.0) if ok else 1.0
+        s = np_min(np_max(hi, 0.0), 1.0) if ok else 1.0
         for j in range(2):
             if ok:
                 out = s * w[j]
             else:  # fallback: per-wheel rate limit and speed clip (curvature lost)
-                out = _min(_max(_min(_max(w[j], prev[i, j] - dv), prev[i, j] + dv), -w_max),
+                out = np_min(np_max(np_min(np_max(w[j], prev[i, j] - dv), prev[i, j] + dv), -w_max),
                            w_max)
             prev[i, j] = out
         kept[i] = ok

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiled import kernel, ufunc_of
+from .compiled import kernel, np_max, ufunc_of
 
 Array = np.ndarray
 
@@ -46,8 +46,7 @@ def d_sgn_1(x: float, delta: float) -> float:
 @kernel(inline="always")
 def d_sgn_pow_1(x: float, a: float, delta: float, floor: float) -> float:
     ax = np.abs(x)
-    if not (ax >= floor or ax != ax):  # np.maximum(|x|, floor): NaN propagates
-        ax = floor
+    ax = np_max(ax, floor)
     out = a * ax ** (a - 1.0) * (np.abs(sgn_1(x, delta)) if delta > 0 else 1.0)
     if delta > 0:
         out = out + np.abs(x) ** a * d_sgn_1(x, delta)

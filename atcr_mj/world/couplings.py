@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atcr_mj.control.compiled import kernel, ufunc_of
+from atcr_mj.control.compiled import kernel, np_max, np_min, ufunc_of
 
 if TYPE_CHECKING:
     import mujoco
@@ -218,7 +218,7 @@ def _hitch(sd, cols, k):  # noqa: ANN001, ANN202
         t1 = leg_tension_1(l1, sd[i, cols[0, 1]], sd[i, cols[0, 2]], k[1], k[2], k[3])
         t2 = leg_tension_1(l2, sd[i, cols[1, 1]], sd[i, cols[1, 2]], k[1], k[2], k[3])
         cos_g = (l1 * l1 + l2 * l2 - k[4] * k[4]) / (2.0 * l1 * l2)
-        cos_g = -1.0 if cos_g < -1.0 else (1.0 if cos_g > 1.0 else cos_g)  # NaN stays
+        cos_g = np_min(np_max(cos_g, -1.0), 1.0)  # np.clip: NaN stays
         f2 = t1 * t1 + t2 * t2 + 2.0 * t1 * t2 * cos_g
-        out[i] = np.sqrt(0.0 if f2 < 0.0 else f2)
+        out[i] = np.sqrt(np_max(f2, 0.0))
     return out
