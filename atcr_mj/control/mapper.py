@@ -219,8 +219,8 @@ def _map(u, prev, chi, k, wheel_side):  # noqa: ANN001, ANN202
             if ok:
                 out = s * w[j]
             else:  # fallback: per-wheel rate limit and speed clip (curvature lost)
-                out = np_min(np_max(np_min(np_max(w[j], prev[i, j] - dv), prev[i, j] + dv), -w_max),
-                           w_max)
+                rate_limited = np_min(np_max(w[j], prev[i, j] - dv), prev[i, j] + dv)
+                out = np_min(np_max(rate_limited, -w_max), w_max)
             prev[i, j] = out
         kept[i] = ok
         limited[i] = s < 1.0 - 1e-12 or not ok

@@ -52,7 +52,8 @@ from ..control.compiled import kernel, ufunc_of
 from ..control.kinematics import unwrap_1
 from ..errors import ConfigError
 from ..world.couplings import HitchGauge
-from ..world.robot import clamp_integrator_1
+from ..world.floor import floor_friction_at
+from ..world.robot import clamp_speed_integrators
 from .params import SimParams, build_mapper, check_batchable
 from .steppers import BatchStepper, DataStepper
 
@@ -167,20 +168,6 @@ def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN
 
 
 @kernel
-def _clamp_rows(act, qpos, wq, cmd, drive):  # noqa: ANN001, ANN202
-    """:func:`~atcr_mj.world.robot.clamp_speed_integrators` of every row: ``act`` and
-    ``cmd`` (N, W), the wheels' ``qpos`` columns ``wq``, ``drive`` = ``[Kp, Ki, W torque
-    limits]`` per row. Returns the clamped activations (a new array)."""
-    n, nw = act.shape
-    out = np.empty((n, nw))
-    for i in range(n):
-        for j in range(nw):
-            out[i, j] = clamp_integrator_1(act[i, j], qpos[i, wq[j]], cmd[i, j], drive[i, 0],
-                                           drive[i, 1], drive[i, 2 + j])
-    return out
-
-
-@kernel
 def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
     """Rows of live runs with a possible fault: a non-finite state, a grown warning counter
     of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m; :meth:`fault` names it."""
@@ -259,7 +246,6 @@ class PhysicsPlant:
         self.act_cols = np.asarray(m0.actuator_actadr[self.act])
         self.kp = np.array([[c.robot.speed_kp] for c in self.params])
         self.ki = np.array([[c.robot.speed_ki] for c in self.params])
-        self._drive = np.hstack([self.kp, self.ki, self.torque_limit])  # _clamp_rows' rows
         self.floor_ids = np.asarray(info.floor_geom_ids)
         self._mu_now: list[Array | None] = [None] * self.n
         # friction schedule: write every floor's μ once, then only at each run's step time
@@ -308,8 +294,6 @@ class PhysicsPlant:
         return u_app.copy()
 
     def advance(self, h: float) -> None:
-        from ..world.floor import floor_friction_at
-
         ids = np.nonzero(self.alive)[0]
         pending = []
         for i in self._mu_pending:  # the floor friction schedule, written only when it changes
@@ -327,13 +311,15 @@ class PhysicsPlant:
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
         self._read()
-        if self.clamp:  # robot.clamp_speed_integrators, row by row
-            act, qpos, cmd, drive = (self.stepper.act(self.act_cols), self.state["qpos"],
-                                     self.wheel_cmd, self._drive)
-            if len(ids) < self.n:  # only the live runs (else no fancy-indexed copies)
-                act, qpos, cmd, drive = act[ids], qpos[ids], cmd[ids], drive[ids]
+        if self.clamp:  # anti-windup of the PI integrators (one ufunc call)
+            act, wheel_q, cmd = (self.stepper.act(self.act_cols),
+                                 self.state["qpos"][:, self._wq], self.wheel_cmd)
+            kp, ki, limit = self.kp, self.ki, self.torque_limit
+            if len(ids) < self.n:  # only the live runs
+                act, wheel_q, cmd, kp, ki, limit = (x[ids] for x in (act, wheel_q, cmd, kp, ki,
+                                                                      limit))
             self.stepper.set_act(ids, self.act_cols,
-                                 _clamp_rows(act, qpos, self._wq, cmd, drive))
+                                 clamp_speed_integrators(act, wheel_q, cmd, kp, ki, limit))
         self._d_true = _period(q0, self.q_true, u, float(h))
 
     # ------------------------------------------------------------------ records

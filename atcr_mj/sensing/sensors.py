@@ -220,13 +220,13 @@ class Sensors:
         ATCR's). Call once per tick, ticks consecutive after a reset."""
         n_gyro = self._gyro_noise()
         wheel_angle = np.asarray(truth["wheel_angle"], dtype=float)
-        if not self._started:
+        if not self._started:  # the run's wheel layout: its counts and constants, once
             self._counts = np.zeros(wheel_angle.shape)
-        left = truth.get("wheel_left", ATCR_LEFT)
-        c = _side_consts(left if isinstance(left, tuple) else tuple(bool(x) for x in left),
-                         self.cfg.encoder_cpr, self.r, self.h, self._gyro_std)
+            left = truth.get("wheel_left", ATCR_LEFT)
+            self._c = _side_consts(tuple(bool(x) for x in left), self.cfg.encoder_cpr,
+                                   self.r, self.h, self._gyro_std)
         vg = _measure(wheel_angle, np.asarray(truth["yaw_rate"], dtype=float), n_gyro,
-                      self.bias, self._counts, self._rate, c, self._started)
+                      self.bias, self._counts, self._rate, self._c, self._started)
         v = gyro = None
         if self._started:
             v, gyro = vg[0], vg[1]

@@ -39,7 +39,8 @@ Wheel drive. Each wheel has a servo motor behind a gearbox, modelled as
   only absolutely, and an integrator state relative to the wheel angle cannot be clamped
   inside MuJoCo without extra bodies; :func:`clamp_speed_integrators` clamps
   ``|q* − q| ≤ wheel_torque_limit / Ki`` (the integral never asks for more than the limit)
-  once per control tick (the engine runs its kernel, :func:`clamp_integrator_1`, per row).
+  and is called by the engine once per control tick (the ufunc of
+  :func:`clamp_integrator_1`).
 * **tyre compliance** (opt-in, ``tyre_stiffness > 0``): the contact softness stands for the
   tyre's radial stiffness ``K`` and damping ``c``: MuJoCo's direct ``solref = (−K/m_w,
   −c/m_w)`` with ``m_w`` the sprung mass per wheel and ``solimp d0 = dw`` (so the contact's
