@@ -26,7 +26,16 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
     Metrics are JSON-safe (:func:`atcr_mj.jsonsafe.plain`, non-finite floats as ``None``).
     If the chunk raises, its rows run one by one so that only the faulty one is lost; a
     single row that raises becomes ``status = "error"`` with the exception as its fault.
+    Once the chunk's traces, models and batch are freed, its heap goes back to the OS
+    (:func:`release_freed_memory`), whichever backend called it.
     """
+    metrics = _run_chunk(cfgs, nthread)
+    release_freed_memory()
+    return metrics
+
+
+def _run_chunk(cfgs: list[ScenarioConfig], nthread: int) -> list[dict]:
+    """:func:`run_chunk` without the trim (its traces are freed when this returns)."""
     from ..run import simulate, simulate_many
 
     t0 = time.perf_counter()
@@ -42,7 +51,7 @@ def run_chunk(cfgs: list[ScenarioConfig], nthread: int = 1) -> list[dict]:
         return metrics_of(cfgs, results)
     except Exception as exc:
         if len(cfgs) > 1:
-            return [run_chunk([c], nthread)[0] for c in cfgs]
+            return [_run_chunk([c], nthread)[0] for c in cfgs]
         c = cfgs[0]
         return [{"scenario": c.name, "engine": c.engine, "controller": c.controller,
                  "observer": c.observer, "status": "error",
@@ -88,9 +97,6 @@ def _malloc_trim():  # noqa: ANN202
 def run_chunks(chunks: list[list[Row]], nthread: int = 1
                ) -> Iterator[tuple[list[Row], list[dict]]]:
     """Run ``chunks`` one after the other with ``nthread`` MuJoCo threads each, yielding
-    ``(chunk, metrics)`` as each finishes (a :data:`~atcr_mj.sweep.plan.RunChunks`); the
-    chunk's freed memory goes back to the OS before the next one (RSS flat with the rows)."""
+    ``(chunk, metrics)`` as each finishes (a :data:`~atcr_mj.sweep.plan.RunChunks`)."""
     for ch in chunks:
-        metrics = run_chunk([r.cfg for r in ch], nthread)
-        release_freed_memory()  # the chunk's traces, models and batch are freed by now
-        yield ch, metrics
+        yield ch, run_chunk([r.cfg for r in ch], nthread)

@@ -54,11 +54,9 @@ def shutdown() -> None:
 
 
 def _task(cfgs: list) -> list[dict]:
-    from atcr_mj.sweep.batch import release_freed_memory, run_chunk
+    from atcr_mj.sweep.batch import run_chunk
 
-    out = run_chunk(cfgs, nthread=1)
-    release_freed_memory()  # a long-lived worker's heap stays flat too
-    return out
+    return run_chunk(cfgs, nthread=1)
 
 
 def check_backend(backend: str, workers: int | None) -> None:

@@ -120,21 +120,14 @@ def chunks_of(rows: list[Row], chunk: int) -> list[list[Row]]:
 def batch_chunks(chunks: list[list[Row]], nthread: int = 1
                  ) -> Iterator[tuple[list[Row], list[dict]]]:
     """The batch backend: chunks one after the other in this process."""
-    from ..sweep.batch import release_freed_memory
-
     for ch in chunks:
-        metrics = run_chunk([r.cfg for r in ch], nthread)
-        release_freed_memory()  # as the sweep's backend: RSS flat with the samples
-        yield ch, metrics
+        yield ch, run_chunk([r.cfg for r in ch], nthread)
 
 
 def _ray_task(cfgs: list) -> list[dict]:
-    from atcr_mj.sweep.batch import release_freed_memory
     from atcr_mj.verify.runner import run_chunk as task_chunk
 
-    out = task_chunk(cfgs, nthread=1)
-    release_freed_memory()
-    return out
+    return task_chunk(cfgs, nthread=1)
 
 
 def base_config(scenario: str, engine: str | None, fixed: dict[str, Any]) -> ScenarioConfig:
