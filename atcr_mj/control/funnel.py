@@ -113,14 +113,8 @@ class Funnel:
         self._grid: tuple[dict[float, int], Array] | None = None
 
     def _decay(self, t: float) -> Array:
-        """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``).
-
-        The last value is cached: a control tick asks for it several times at one ``t``.
-        """
-        t = max(float(t), 0.0)
-        if t != getattr(self, "_t_last", None):
-            self._t_last, self._decay_last = t, np.exp(-self.k * t)
-        return self._decay_last
+        """``exp(−k_ρ t)`` for ``t ≥ 0`` (the funnel starts at ``t = 0``; earlier is ``t = 0``)."""
+        return np.exp(-self.k * max(float(t), 0.0))
 
     def rho(self, t: float) -> Array:
         return (self.rho0 - self.rho_inf) * self._decay(t) + self.rho_inf
@@ -135,38 +129,37 @@ class Funnel:
         """The constraint ``ε_i ρ_i(t)``, shape (3,)."""
         return self.eps * self.rho(t)
 
-    def prepare(self, times: Array) -> Array:
-        """Evaluate the transform's time-only constants at all control ``times`` at once and
-        return ``ρ`` there, ``(T, 3)``. A tick at one of these times then looks them up
-        instead of forming them (a dozen numpy calls on 3-vectors per tick); other times
-        are still computed on demand. The table holds the same floats as :meth:`consts`:
-        the same element-wise expressions, broadcast over the grid (numpy's ``exp`` does
-        not depend on the array's length or layout)."""
+    def _table(self, times: Array) -> Array:
+        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` at ``times`` (``t < 0`` counts as 0), ``(T, 6, 3)``:
+        the same element-wise expressions as :meth:`rho`, :meth:`rho_dot`, :meth:`rho_ddot`
+        (numpy's ``exp`` does not depend on the array's length or layout)."""
         t = np.maximum(np.asarray(times, dtype=float), 0.0)
         dec = np.exp(-self.k * t[:, None])
         drho = self.rho0 - self.rho_inf
         rho = drho * dec + self.rho_inf
         rho_dot = -self.k * drho * dec
         er = self.eps * rho
-        tab = np.stack([rho, rho_dot, self.k**2 * drho * dec, er, er**2, -self.eps * rho_dot],
-                       axis=1)
+        return np.stack([rho, rho_dot, self.k**2 * drho * dec, er, er**2, -self.eps * rho_dot],
+                        axis=1)
+
+    def prepare(self, times: Array) -> Array:
+        """Evaluate the transform's time-only constants (:meth:`_table`) at all control
+        ``times`` at once and return ``ρ`` there, ``(T, 3)``. A tick at one of these times
+        then looks them up in :meth:`consts`; other times are formed on demand."""
+        tab = self._table(times)
         tab.flags.writeable = False
-        self._grid = ({float(x): i for i, x in enumerate(t)}, tab)
-        return rho.copy()
+        self._grid = ({float(x): i for i, x in enumerate(np.maximum(times, 0.0))}, tab)
+        return tab[:, 0].copy()
 
     def consts(self, t: float) -> Array:
-        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` at ``t``, ``(6, 3)``: they depend on ``t`` only, and a
-        control tick asks for them several times (two transforms, the controller's ``ρ̈``),
-        so at the times of :meth:`prepare` (every tick of a run) they come from its table,
-        and elsewhere are formed anew (the same floats)."""
+        """``ρ, ρ̇, ρ̈, ε ρ, (ε ρ)², −ε ρ̇`` at ``t``, ``(6, 3)``: from :meth:`prepare`'s table at
+        its times (every tick of a run), else formed by the same :meth:`_table`."""
         grid = self._grid
         if grid is not None:
             i = grid[0].get(t)
             if i is not None:
                 return grid[1][i]
-        rho, rho_dot = self.rho(t), self.rho_dot(t)
-        er = self.eps * rho
-        return np.stack([rho, rho_dot, self.rho_ddot(t), er, er**2, -self.eps * rho_dot])
+        return self._table(np.array([t]))[0]
 
     def _consts(self, t: float, axes: slice) -> tuple[Array, ...]:
         """:meth:`consts` of ``axes``, as a tuple of six arrays."""
