@@ -71,17 +71,28 @@ class Trace:
         """Record tick ``k``; a value without the batch axis (``rho``, ``bound``) or with a
         batch axis of 1 (the reference, shared by the runs) is broadcast."""
         self.t[k] = t
+        data = self.data
         for group in (values, extras):
             for name, val in group.items():
-                buf = self.data.get(name)
+                buf = data.get(name)
                 if buf is None:
                     arr = np.asarray(val, dtype=float)
                     if arr.ndim == 0 or (name in ("rho", "bound") and arr.ndim == 1):
                         arr = np.broadcast_to(arr, (self._n,) + arr.shape)
                     elif arr.shape[0] == 1:
                         arr = np.broadcast_to(arr, (self._n,) + arr.shape[1:])
-                    buf = self.data[name] = np.full((self._K,) + arr.shape, np.nan)
+                    buf = data[name] = np.full((self._K,) + arr.shape, np.nan)
                 buf[k] = val  # numpy broadcasts (3,) into (N, 3)
+
+    def fill(self, K: int, **tables: Array) -> None:
+        """Record the first ``K`` ticks of time-only quantities at once: ``tables[name]`` is
+        ``(≥ K, …)``, one row per tick shared by the runs (what :meth:`put` would have
+        broadcast row by row: the reference, ``rho``, ``bound``)."""
+        for name, table in tables.items():
+            buf = self.data.get(name)
+            if buf is None:
+                buf = self.data[name] = np.full((self._K, self._n) + table.shape[1:], np.nan)
+            buf[:K] = table[:K, None]
 
     def truncate(self, K: int) -> Trace:
         return Trace(self.t[:K].copy(), {k: v[:K].copy() for k, v in self.data.items()})

@@ -128,6 +128,18 @@ def np_max(a: float, b: float) -> float:
     return a if (a > b or a != a) else b
 
 
+@kernel
+def all_finite(a, b):  # noqa: ANN001, ANN201
+    """Whether every element of the two 2-D arrays is finite (``np.isfinite(a).all() and
+    np.isfinite(b).all()`` in one call, the loop's per-tick check)."""
+    for x in (a, b):
+        for i in range(x.shape[0]):
+            for j in range(x.shape[1]):
+                if not np.isfinite(x[i, j]):
+                    return False
+    return True
+
+
 @functools.cache
 def ufunc_of(kernel: Any, signature: str) -> np.ufunc:
     """The numpy ufunc numba builds from ``kernel`` (an ``@njit`` function) for ``signature``

@@ -37,6 +37,7 @@ from typing import Protocol
 import numpy as np
 
 from .. import progress
+from ..control.compiled import all_finite
 from ..control.controller import Controller
 from ..control.funnel import Funnel
 from ..control.kinematics import wrap_angle
@@ -168,7 +169,7 @@ class Loop:
         if not self.alive.any():  # every run faulted in the last period
             return None
         k, q, truth = self.k, self.q, self.truth
-        if np.isfinite(q).all() and np.isfinite(truth["q"]).all():  # the common case
+        if all_finite(q, truth["q"]):  # the common case
             q = q.copy()  # as np.where below would: the tick owns its estimate
         else:
             bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
@@ -193,12 +194,11 @@ class Loop:
         own error ``e_est`` and its command ``u``."""
         tk, k = self.tick, self.k
         q, ref, plant = tk.truth["q"], tk.ref, self.plant
-        rec.put(
-            k, t=tk.t, q=q, q_est=tk.q, p_ref=ref.p, v_ref=ref.v, phi=phi,
-            e=true_error(q, ref, phi), e_est=e_est, q_est_cov=self.sensing.covariance, u=u,
-            u_applied=self.u_app,
+        rec.put(  # the reference, rho and bound (time-only tables): at once, in trace()
+            k, t=tk.t, q=q, q_est=tk.q, phi=phi, e=true_error(q, ref, phi), e_est=e_est,
+            q_est_cov=self.sensing.covariance, u=u, u_applied=self.u_app,
             d_true=plant.d_true(tk.t) if self.d_period is None else self.d_period,
-            d_hat=tk.d_hat, rho=self.rho[k], bound=self.bound[k], extras=plant.extras(),
+            d_hat=tk.d_hat, extras=plant.extras(),
         )
         self.recorded = k + 1
 
@@ -210,7 +210,12 @@ class Loop:
         self.k += 1
 
     def trace(self, rec: Trace) -> Trace:
-        """The recorded ticks of ``rec`` with each run's length and fault."""
+        """The recorded ticks of ``rec`` with each run's length and fault; the time-only
+        columns (``p_ref``, ``v_ref``, ``rho``, ``bound``) are written here from the loop's
+        tables, as they stand at the end (a leg's :meth:`retarget` only changes the rows
+        after the tick that started it, so every recorded row is the one its tick used)."""
+        r, K = self.refs, self.recorded
+        rec.fill(K, p_ref=r.p, v_ref=r.v, rho=self.rho, bound=self.bound)
         trace = rec.truncate(self.recorded)
         trace.lengths = np.minimum(self.length, self.recorded)
         trace.faults = list(self.faults)
@@ -288,20 +293,30 @@ def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, 
     single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
     ``m`` sub-ticks (physics: exactly the period mean; kinematic: the mean of the injected
     ``d_v`` at the sub-ticks, where the single-rate loop records ``d_v(t_k)``)."""
+    if m == 1:  # one step: the loop below without its sum (0.0 + d: its -0.0 → +0.0, as there)
+        plant.advance(h)
+        d = 0.0 + plant.d_true(float(ts[0]))
+        _screen(plant.fault(), k, alive, faults, length)
+        truth = plant.truth()
+        return truth, sensing.update(k + 1, truth), d
     d_sum = np.zeros((len(u_app), 3))
     for j in range(m):
         plant.advance(h / m)
         d_sum += plant.d_true(float(ts[j]))
-        msgs = plant.fault()
-        if msgs.count(None) != len(msgs):  # the common case, no fault, skips the scan
-            for i in np.nonzero(alive)[0]:
-                if msgs[i] is not None:
-                    faults[i], length[i], alive[i] = msgs[i], k + 1, False
+        _screen(plant.fault(), k, alive, faults, length)
         truth = plant.truth()
         q = sensing.update(k * m + j + 1, truth)
         if j < m - 1:
             observer.update(np.where(np.isfinite(q), q, 0.0), u_app)
     return truth, q, d_sum / m
+
+
+def _screen(msgs: list[str | None], k: int, alive: Array, faults: list, length: Array) -> None:
+    """End each live run with a fault message of period ``k`` (its trace: ``k + 1`` ticks)."""
+    if msgs.count(None) != len(msgs):  # the common case, no fault, skips the scan
+        for i in np.nonzero(alive)[0]:
+            if msgs[i] is not None:
+                faults[i], length[i], alive[i] = msgs[i], k + 1, False
 
 
 def true_error(q: Array, ref: RefSample, phi: Array) -> Array:

@@ -58,7 +58,7 @@ from ..control.kinematics import unwrap_1
 from ..errors import ConfigError
 from ..world.couplings import HitchGauge
 from ..world.floor import floor_friction_at
-from ..world.robot import clamp_speed_integrators
+from ..world.robot import clamp_integrator_1
 from .params import SimParams, build_mapper, check_batchable, check_structure
 from .steppers import BatchStepper, DataStepper
 
@@ -130,19 +130,20 @@ def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
 
 
 @kernel
-def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
+def _read_rows(qpos, qvel, force, adr, wk, theta, wq):  # noqa: ANN001, ANN202
     """The plant's per-row reading of a stepped state (``PhysicsPlant._read``).
 
     ``adr`` = ``[base qpos adr, base dof adr, W wheel dof adrs, W wheel actuator ids]``,
-    ``wk`` = ``[wheel radius, W lateral wheel positions y_w]``; ``theta`` (the unwrapped
-    heading) is advanced in place. Returns the true pose ``q`` (N, 3), the body yaw rate
-    (N,), the body-frame base velocity (N, 2), the wheel speeds, actuator forces and the
-    longitudinal slip ratios (N, W) (module docstring).
+    ``wk`` = ``[wheel radius, W lateral wheel positions y_w]``, ``wq`` the wheels' qpos
+    adrs; ``theta`` (the unwrapped heading) is advanced in place. Returns the true pose ``q``
+    (N, 3), the body yaw rate (N,), the body-frame base velocity (N, 2), the wheel speeds,
+    actuator forces, longitudinal slip ratios and wheel angles (N, W) (module docstring).
     """
     n, nw = qpos.shape[0], wk.shape[0] - 1
     a, d, r = adr[0], adr[1], wk[0]
     q, rate, vb = np.empty((n, 3)), np.empty(n), np.empty((n, 2))
     speed, torque, slip = np.empty((n, nw)), np.empty((n, nw)), np.empty((n, nw))
+    angle = np.empty((n, nw))
     for i in range(n):
         yaw = yaw_1(qpos[i, a + 3], qpos[i, a + 4], qpos[i, a + 5], qpos[i, a + 6])
         th = unwrap_1(yaw, theta[i])  # the continuous heading
@@ -155,11 +156,30 @@ def _read_rows(qpos, qvel, force, adr, wk, theta):  # noqa: ANN001, ANN202
         for j in range(nw):
             speed[i, j] = qvel[i, adr[2 + j]]
             torque[i, j] = force[i, adr[2 + nw + j]]
+            angle[i, j] = qpos[i, wq[j]]
             rw = r * speed[i, j]
             v_w = vb[i, 0] - rate[i] * wk[1 + j]  # the contact point's speed
             den = max(max(np.abs(rw), np.abs(v_w)), 0.05)
             slip[i, j] = (rw - v_w) / den
-    return q, rate, vb, speed, torque, slip
+    return q, rate, vb, speed, torque, slip, angle
+
+
+@kernel
+def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noqa: ANN001, ANN202
+                clamp, act_cols, cmd, kp, ki, limit, alive):
+    """One control period's reading (:func:`_read_rows`), the anti-windup clamp of the live
+    rows' speed integrators written into ``act`` in place (``clamp``: the harness drive;
+    :func:`~atcr_mj.world.robot.clamp_integrator_1` per wheel) and ``d_true`` of the period
+    from ``q_prev`` under ``u`` (:func:`_period`), in one call."""
+    q, rate, vb, speed, torque, slip, angle = _read_rows(qpos, qvel, force, adr, wk, theta, wq)
+    if clamp:
+        for i in range(qpos.shape[0]):
+            if alive[i]:
+                for j in range(act_cols.shape[0]):
+                    c = act_cols[j]
+                    act[i, c] = clamp_integrator_1(act[i, c], angle[i, j], cmd[i, j], kp[i, 0],
+                                                   ki[i, 0], limit[i, j])
+    return q, rate, vb, speed, torque, slip, angle, _period(q_prev, q, u, h)
 
 
 @kernel
@@ -283,19 +303,16 @@ class PhysicsPlant:
 
     # ------------------------------------------------------------------ sensing
     def _read(self) -> None:
-        """The state after the last step: the true pose at the tick (``qpos``), velocities."""
+        """The state after reset: the true pose at the tick (``qpos``), velocities."""
         s = self.state = self.stepper.read()
-        if self._warn0 is None:
-            self._warn0 = s["warnings"].copy()
-        # new arrays each read (advance() keeps the last pose); the heading unwrapped in place
+        self._warn0 = s["warnings"].copy()
         (self.q_true, self.yaw_rate, self.v_body, self.wheel_speed, self.torque,
-         self._slip) = _read_rows(s["qpos"], s["qvel"], s["actuator_force"], self._adr,
-                                  self._wk, self._theta)
+         self._slip, self.wheel_angle) = _read_rows(s["qpos"], s["qvel"], s["actuator_force"],
+                                                    self._adr, self._wk, self._theta, self._wq)
 
     def truth(self) -> dict[str, Array]:
         return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate,
-                "wheel_angle": self.state["qpos"][:, self._wq],
-                "wheel_left": self.info.wheel_left}
+                "wheel_angle": self.wheel_angle, "wheel_left": self.info.wheel_left}
 
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
@@ -318,21 +335,21 @@ class PhysicsPlant:
             if fc.mu_step_time >= 0 and self.state["time"][i] < fc.mu_step_time:
                 pending.append(i)  # its step is still to come
         self._mu_pending = pending
-        q0, u = self.q_true, self.u_app  # the input that acts over this period
         errors = self.stepper.step(ids, max(1, int(round(h / self.dt))))  # h/dt substeps
         for i, msg in errors.items():
             self._kill(i, f"MuJoCo error: {msg}")
-        self._read()
-        if self.clamp:  # anti-windup of the PI integrators (one ufunc call)
-            act, wheel_q, cmd = (self.stepper.act(self.act_cols),
-                                 self.state["qpos"][:, self._wq], self.wheel_cmd)
-            kp, ki, limit = self.kp, self.ki, self.torque_limit
-            if len(ids) < self.n:  # only the live runs
-                act, wheel_q, cmd, kp, ki, limit = (x[ids] for x in (act, wheel_q, cmd, kp, ki,
-                                                                      limit))
-            self.stepper.set_act(ids, self.act_cols,
-                                 clamp_speed_integrators(act, wheel_q, cmd, kp, ki, limit))
-        self._d_true = _period(q0, self.q_true, u, float(h))
+        # read the new state (views: new arrays each tick come from the kernel), clamp the
+        # harness drive's PI integrators (anti-windup, the live rows), d_true of the period
+        # under the input that acted over it
+        s = self.state = self.stepper.read()
+        act = s["act"] if self.stepper.live else s["act"].copy()
+        (self.q_true, self.yaw_rate, self.v_body, self.wheel_speed, self.torque, self._slip,
+         self.wheel_angle, self._d_true) = _after_step(
+            s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk, self._theta,
+            self._wq, self.q_true, self.u_app, float(h), self.clamp, self.act_cols,
+            self.wheel_cmd, self.kp, self.ki, self.torque_limit, self.alive)
+        if self.clamp and not self.stepper.live:  # N > 1 MjData: write the clamp back
+            self.stepper.set_act(ids, self.act_cols, act[ids][:, self.act_cols])
 
     # ------------------------------------------------------------------ records
     def d_true(self, t: float) -> Array:

@@ -23,8 +23,13 @@ True
   simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
   bit-identical to an ``mj_step`` loop, so both give the same trace.
 
-``read()`` returns ``(N, …)`` copies of ``sensordata, qpos, qvel, actuator_force``, the base
-body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``.
+``read()`` returns ``(N, …)`` arrays of ``sensordata, qpos, qvel, act, actuator_force``, the
+base body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``. They are the
+stepper's own buffers, refreshed in place by the next ``step``/``read`` (no copy, no
+allocation per tick: views of the single ``MjData`` or of the batch's bound fields; stacked
+once per read for ``N > 1`` ``MjData``): a caller copies what it keeps across a step. Where
+``live`` is true they *are* the simulation's arrays, so a write to ``act`` is its state at
+the next step; otherwise (``N > 1`` ``MjData``) ``set_act`` writes it back.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ class DataStepper:
         self.models = [s.model for s in scenes]
         self.datas = [s.make_data() for s in scenes]
         self.base = base_body
+        self.live = len(self.datas) == 1  # read() returns views of the one MjData
 
     def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
         for i, c in zip(ids, ctrl, strict=True):
@@ -57,36 +63,41 @@ class DataStepper:
         return errors
 
     def read(self) -> dict[str, Array]:
-        d, b = self.datas, self.base
-        if not hasattr(self, "_shapes"):
-            x = d[0]
-            self._shapes = {"sensordata": x.sensordata.shape, "qpos": x.qpos.shape,
-                            "qvel": x.qvel.shape, "actuator_force": x.actuator_force.shape,
-                            "base_xpos": (3,), "base_xmat": (9,), "xpos": x.xpos.shape,
-                            "warnings": x.warning.number.shape,
-                            "warning_info": x.warning.lastinfo.shape, "time": ()}
-            # the MjData arrays are live views of its buffers: fetched once, not per tick
-            self._views = [(x.sensordata, x.qpos, x.qvel, x.actuator_force, x.xpos, x.xmat,
-                            x.warning.number, x.warning.lastinfo) for x in d]
-        out = {k: np.empty((len(d),) + v) for k, v in self._shapes.items()}  # callers keep them
-        sens, qpos, qvel, force = out["sensordata"], out["qpos"], out["qvel"], out["actuator_force"]
-        bpos, bmat, xpos = out["base_xpos"], out["base_xmat"], out["xpos"]
-        warn, info, time = out["warnings"], out["warning_info"], out["time"]
-        for i, (x, v) in enumerate(zip(d, self._views, strict=True)):
-            sens[i], qpos[i], qvel[i], force[i] = v[0], v[1], v[2], v[3]
-            bpos[i], bmat[i], xpos[i] = v[4][b], v[5][b], v[4]
-            warn[i], info[i], time[i] = v[6], v[7], x.time
+        if not hasattr(self, "_out"):
+            self._out, self._views = _data_buffers(self.datas, self.base)
+        out, time = self._out, self._out["time"]
+        for i, (x, v) in enumerate(zip(self.datas, self._views, strict=True)):
+            time[i] = x.time
+            for name, src in v:  # N > 1: each MjData's rows into the stacked buffers
+                out[name][i] = src
         return out
 
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
         self.models[i].geom_friction[geoms, 0] = mu
 
-    def act(self, cols: Array) -> Array:
-        return np.array([d.act[cols] for d in self.datas])
-
     def set_act(self, ids: Array, cols: Array, act: Array) -> None:
         for i, a in zip(ids, act, strict=True):
             self.datas[i].act[cols] = a
+
+
+def _data_buffers(datas: list, base: int) -> tuple[dict[str, Array], list]:
+    """``read()``'s buffers of ``N`` MjData: with one, views of its own arrays (``[None]``:
+    the batch axis; ``time`` is a float, copied per read); with more, stacked ``(N, …)``
+    arrays and, per MjData, the ``(name, source view)`` pairs a read copies."""
+    def fields(x) -> dict[str, Array]:  # the MjData arrays are live views of its buffers
+        return {"sensordata": x.sensordata, "qpos": x.qpos, "qvel": x.qvel, "act": x.act,
+                "actuator_force": x.actuator_force, "base_xpos": x.xpos[base],
+                "base_xmat": x.xmat[base], "xpos": x.xpos, "warnings": x.warning.number,
+                "warning_info": x.warning.lastinfo}
+
+    if len(datas) == 1:
+        out = {k: v[None] for k, v in fields(datas[0]).items()}
+        out["time"] = np.zeros(1)
+        return out, [()]
+    srcs = [fields(x) for x in datas]
+    out = {k: np.empty((len(datas),) + v.shape) for k, v in srcs[0].items()}
+    out["time"] = np.zeros(len(datas))
+    return out, [tuple(s.items()) for s in srcs]
 
 
 class BatchStepper:
@@ -105,6 +116,7 @@ class BatchStepper:
         self.f = {name: self.batch.bind(name) for name in self.FIELDS}
         self.batch.reset()
         self.base = base_body
+        self.live = True  # read() returns the bound fields themselves
         self._error = mujoco.batch.SimulationError
 
     def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
@@ -122,26 +134,20 @@ class BatchStepper:
         return {}
 
     def read(self) -> dict[str, Array]:
-        f = self.f
-        return {
-            "sensordata": f["sensordata"].copy(),
-            "qpos": f["qpos"].copy(),
-            "qvel": f["qvel"].copy(),
-            "actuator_force": f["actuator_force"].copy(),
-            "base_xpos": f["xpos"][:, self.base].copy(),
-            "base_xmat": f["xmat"][:, self.base].copy(),
-            "xpos": f["xpos"].copy(),
-            "warnings": np.asarray(self.batch.warning)[..., 1].copy(),
-            "warning_info": np.asarray(self.batch.warning)[..., 0].copy(),
-            "time": f["time"].copy(),
-        }
+        if not hasattr(self, "_out"):  # the bound fields are live views: built once
+            f, warning = self.f, np.asarray(self.batch.warning)
+            self._out = {
+                "sensordata": f["sensordata"], "qpos": f["qpos"], "qvel": f["qvel"],
+                "act": f["act"], "actuator_force": f["actuator_force"],
+                "base_xpos": f["xpos"][:, self.base], "base_xmat": f["xmat"][:, self.base],
+                "xpos": f["xpos"],
+                "warnings": warning[..., 1], "warning_info": warning[..., 0], "time": f["time"],
+            }
+        return self._out
 
     def set_friction(self, i: int, geoms: Array, mu: Array) -> None:
         self.models[i].geom_friction[geoms, 0] = mu
         self._dirty = True  # the batch reads the models again (once) before the next step
-
-    def act(self, cols: Array) -> Array:
-        return self.f["act"][:, cols].copy()
 
     def set_act(self, ids: Array, cols: Array, act: Array) -> None:
         self.f["act"][np.ix_(ids, cols)] = act
