@@ -56,7 +56,7 @@ import numpy as np
 from ..control.compiled import kernel, ufunc_of
 from ..control.kinematics import unwrap_1
 from ..errors import ConfigError
-from ..world.couplings import HitchGauge
+from ..world.couplings import HitchGauge, hitch_rows
 from ..world.floor import floor_friction_at
 from ..world.robot import clamp_integrator_1
 from .params import SimParams, build_mapper, check_batchable, check_structure
@@ -114,9 +114,15 @@ def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
 @kernel
 def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
     """:func:`period_disturbance` of every row."""
-    n = q0.shape[0]
-    out = np.empty((n, 3))
-    for i in range(n):
+    out = np.empty((q0.shape[0], 3))
+    _period_into(q0, q1, u, h, out)
+    return out
+
+
+@kernel(inline="always")
+def _period_into(q0, q1, u, h, out):  # noqa: ANN001, ANN202
+    """:func:`_period` into ``out`` (N, 3)."""
+    for i in range(q0.shape[0]):
         dth = q1[i, 2] - q0[i, 2]
         mid = q0[i, 2] + 0.5 * dth
         y = np.pi * (dth / (2 * np.pi))  # np.sinc(x) = sin(πx)/(πx), x = Δθ/(2π)
@@ -126,24 +132,21 @@ def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
         out[i, 0] = (q1[i, 0] - q0[i, 0]) / h - np.cos(mid) * s
         out[i, 1] = (q1[i, 1] - q0[i, 1]) / h - np.sin(mid) * s
         out[i, 2] = dth / h - u[i, 1]
-    return out
 
 
 @kernel
-def _read_rows(qpos, qvel, force, adr, wk, theta, wq):  # noqa: ANN001, ANN202
-    """The plant's per-row reading of a stepped state (``PhysicsPlant._read``).
+def _read_rows(qpos, qvel, force, adr, wk, theta, wq,  # noqa: ANN001, ANN202
+               q, rate, vb, speed, torque, slip, angle):
+    """The plant's per-row reading of a stepped state, into the plant's buffers.
 
     ``adr`` = ``[base qpos adr, base dof adr, W wheel dof adrs, W wheel actuator ids]``,
     ``wk`` = ``[wheel radius, W lateral wheel positions y_w]``, ``wq`` the wheels' qpos
-    adrs; ``theta`` (the unwrapped heading) is advanced in place. Returns the true pose ``q``
+    adrs; ``theta`` (the unwrapped heading) is advanced in place. Writes the true pose ``q``
     (N, 3), the body yaw rate (N,), the body-frame base velocity (N, 2), the wheel speeds,
     actuator forces, longitudinal slip ratios and wheel angles (N, W) (module docstring).
     """
     n, nw = qpos.shape[0], wk.shape[0] - 1
     a, d, r = adr[0], adr[1], wk[0]
-    q, rate, vb = np.empty((n, 3)), np.empty(n), np.empty((n, 2))
-    speed, torque, slip = np.empty((n, nw)), np.empty((n, nw)), np.empty((n, nw))
-    angle = np.empty((n, nw))
     for i in range(n):
         yaw = yaw_1(qpos[i, a + 3], qpos[i, a + 4], qpos[i, a + 5], qpos[i, a + 6])
         th = unwrap_1(yaw, theta[i])  # the continuous heading
@@ -161,17 +164,17 @@ def _read_rows(qpos, qvel, force, adr, wk, theta, wq):  # noqa: ANN001, ANN202
             v_w = vb[i, 0] - rate[i] * wk[1 + j]  # the contact point's speed
             den = max(max(np.abs(rw), np.abs(v_w)), 0.05)
             slip[i, j] = (rw - v_w) / den
-    return q, rate, vb, speed, torque, slip, angle
 
 
 @kernel
 def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noqa: ANN001, ANN202
-                clamp, act_cols, cmd, kp, ki, limit, alive):
-    """One control period's reading (:func:`_read_rows`), the anti-windup clamp of the live
-    rows' speed integrators written into ``act`` in place (``clamp``: the harness drive;
-    :func:`~atcr_mj.world.robot.clamp_integrator_1` per wheel) and ``d_true`` of the period
-    from ``q_prev`` under ``u`` (:func:`_period`), in one call."""
-    q, rate, vb, speed, torque, slip, angle = _read_rows(qpos, qvel, force, adr, wk, theta, wq)
+                clamp, act_cols, cmd, kp, ki, limit, alive,
+                q, rate, vb, speed, torque, slip, angle, d_true):
+    """One control period's reading (:func:`_read_rows`, into the buffers ``q`` … ``angle``),
+    the anti-windup clamp of the live rows' speed integrators written into ``act`` in place
+    (``clamp``: the harness drive; :func:`~atcr_mj.world.robot.clamp_integrator_1` per
+    wheel) and ``d_true`` of the period from ``q_prev`` under ``u`` (:func:`_period`)."""
+    _read_rows(qpos, qvel, force, adr, wk, theta, wq, q, rate, vb, speed, torque, slip, angle)
     if clamp:
         for i in range(qpos.shape[0]):
             if alive[i]:
@@ -179,15 +182,17 @@ def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noq
                     c = act_cols[j]
                     act[i, c] = clamp_integrator_1(act[i, c], angle[i, j], cmd[i, j], kp[i, 0],
                                                    ki[i, 0], limit[i, j])
-    return q, rate, vb, speed, torque, slip, angle, _period(q_prev, q, u, h)
+    _period_into(q_prev, q, u, h, d_true)
 
 
 @kernel
-def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN202
-    """Measured / applied ω where ``|ω_app| > 0.1`` (NaN elsewhere) and the saturation flag
-    (the mapper limited the command, or a wheel's torque is at 99 % of its limit)."""
+def _extras(rate, u_app, limited, torque, torque_limit, sd, hitch_cols, hitch_k,  # noqa: ANN001
+            xpos, trolleys, ratio, sat, hitch, trolley_xy):  # noqa: ANN202
+    """The per-tick extras that need this tick's applied input, into their buffers: measured
+    / applied ω where ``|ω_app| > 0.1`` (NaN elsewhere), the saturation flag (the mapper
+    limited the command, or a wheel's torque is at 99 % of its limit), the hitch force
+    (:func:`~atcr_mj.world.couplings.hitch_rows`) and the trolleys' ``(x, y)``."""
     n, nw = torque.shape
-    ratio, sat = np.empty(n), np.empty(n)
     for i in range(n):
         w = u_app[i, 1]
         ratio[i] = rate[i] / w if np.abs(w) > 0.1 else np.nan
@@ -195,7 +200,10 @@ def _ratio_sat(rate, u_app, limited, torque, torque_limit):  # noqa: ANN001, ANN
         for j in range(nw):
             hit = hit or np.abs(torque[i, j]) >= 0.99 * torque_limit[i, j]
         sat[i] = 1.0 if hit else 0.0
-    return ratio, sat
+        for j in range(trolleys.shape[0]):
+            trolley_xy[i, j, 0] = xpos[i, trolleys[j], 0]
+            trolley_xy[i, j, 1] = xpos[i, trolleys[j], 1]
+    hitch_rows(sd, hitch_cols, hitch_k, hitch)
 
 
 @kernel
@@ -298,7 +306,16 @@ class PhysicsPlant:
         self._d_true = np.zeros((self.n, 3))
         self.wheel_cmd = np.zeros((self.n, len(self.act)))
         self.limited = np.zeros(self.n, dtype=bool)
-        self._warn0: Array | None = None
+        self._ids = np.arange(self.n)  # the live rows (updated by _kill)
+        # the per-tick kernels write into these buffers (no new arrays per tick); the pose
+        # has two, the last period's start and its end, swapped each period
+        n, nw = self.n, len(self.act)
+        self._q_pair = [np.zeros((n, 3)), np.zeros((n, 3))]
+        self.yaw_rate, self.v_body = np.zeros(n), np.zeros((n, 2))
+        self.wheel_speed, self.torque, self._slip, self.wheel_angle = (
+            np.zeros((n, nw)) for _ in range(4))
+        self._ratio, self._sat, self._hitch_force = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._trolley_xy = np.zeros((n, len(self._trolley_ids), 2))
         self._read()
 
     # ------------------------------------------------------------------ sensing
@@ -306,26 +323,52 @@ class PhysicsPlant:
         """The state after reset: the true pose at the tick (``qpos``), velocities."""
         s = self.state = self.stepper.read()
         self._warn0 = s["warnings"].copy()
-        (self.q_true, self.yaw_rate, self.v_body, self.wheel_speed, self.torque,
-         self._slip, self.wheel_angle) = _read_rows(s["qpos"], s["qvel"], s["actuator_force"],
-                                                    self._adr, self._wk, self._theta, self._wq)
+        self.q_true = self._q_pair[0]
+        _read_rows(s["qpos"], s["qvel"], s["actuator_force"], self._adr, self._wk, self._theta,
+                   self._wq, self.q_true, self.yaw_rate, self.v_body, self.wheel_speed,
+                   self.torque, self._slip, self.wheel_angle)
 
     def truth(self) -> dict[str, Array]:
-        return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate,
-                "wheel_angle": self.wheel_angle, "wheel_left": self.info.wheel_left}
+        """This tick's truth (copies: the plant's buffers change with the next period)."""
+        return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate.copy(),
+                "wheel_angle": self.wheel_angle.copy(), "wheel_left": self.info.wheel_left}
 
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
         wheel, u_app, limited, _ = self.mapper(u_cmd)
         self.wheel_cmd, self.u_app, self.limited = wheel, u_app, limited
-        ids = np.nonzero(self.alive)[0]
-        self.stepper.set_ctrl(ids, self.act, wheel if len(ids) == self.n else wheel[ids])
+        ids = self._ids
+        if len(ids) == self.n and self.stepper.live:  # the common case: write ctrl in place
+            self.state["ctrl"][:, self.act] = wheel
+        else:
+            self.stepper.set_ctrl(ids, self.act, wheel if len(ids) == self.n else wheel[ids])
         return u_app.copy()
 
     def advance(self, h: float) -> None:
-        ids = np.nonzero(self.alive)[0]
+        ids = self._ids
+        if self._mu_pending:
+            self._friction_schedule()
+        errors = self.stepper.step(ids, max(1, int(round(h / self.dt))))  # h/dt substeps
+        for i, msg in errors.items():
+            self._kill(i, f"MuJoCo error: {msg}")
+        # read the new state into the buffers, clamp the harness drive's PI integrators
+        # (anti-windup, the live rows), d_true of the period under the input that acted
+        s = self.state = self.stepper.read()
+        act = s["act"] if self.stepper.live else s["act"].copy()
+        q_prev, self.q_true = self.q_true, self._q_pair[self._q_pair[0] is self.q_true]
+        _after_step(s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk,
+                    self._theta, self._wq, q_prev, self.u_app, float(h), self.clamp,
+                    self.act_cols, self.wheel_cmd, self.kp, self.ki, self.torque_limit,
+                    self.alive, self.q_true, self.yaw_rate, self.v_body, self.wheel_speed,
+                    self.torque, self._slip, self.wheel_angle, self._d_true)
+        if self.clamp and not self.stepper.live:  # N > 1 MjData: write the clamp back
+            self.stepper.set_act(ids, self.act_cols, act[ids][:, self.act_cols])
+
+    def _friction_schedule(self) -> None:
+        """Write each pending run's floor friction when it changes (once at the start, then
+        at its step time); a run leaves the list once its step is behind it."""
         pending = []
-        for i in self._mu_pending:  # the floor friction schedule, written only when it changes
+        for i in self._mu_pending:
             fc = self.params[i].floor
             mu = floor_friction_at(float(self.state["time"][i]), fc, self.scenes[i].info.floor_mu)
             mu_now = self._mu_now[i]
@@ -335,21 +378,6 @@ class PhysicsPlant:
             if fc.mu_step_time >= 0 and self.state["time"][i] < fc.mu_step_time:
                 pending.append(i)  # its step is still to come
         self._mu_pending = pending
-        errors = self.stepper.step(ids, max(1, int(round(h / self.dt))))  # h/dt substeps
-        for i, msg in errors.items():
-            self._kill(i, f"MuJoCo error: {msg}")
-        # read the new state (views: new arrays each tick come from the kernel), clamp the
-        # harness drive's PI integrators (anti-windup, the live rows), d_true of the period
-        # under the input that acted over it
-        s = self.state = self.stepper.read()
-        act = s["act"] if self.stepper.live else s["act"].copy()
-        (self.q_true, self.yaw_rate, self.v_body, self.wheel_speed, self.torque, self._slip,
-         self.wheel_angle, self._d_true) = _after_step(
-            s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk, self._theta,
-            self._wq, self.q_true, self.u_app, float(h), self.clamp, self.act_cols,
-            self.wheel_cmd, self.kp, self.ki, self.torque_limit, self.alive)
-        if self.clamp and not self.stepper.live:  # N > 1 MjData: write the clamp back
-            self.stepper.set_act(ids, self.act_cols, act[ids][:, self.act_cols])
 
     # ------------------------------------------------------------------ records
     def d_true(self, t: float) -> Array:
@@ -357,23 +385,28 @@ class PhysicsPlant:
         return self._d_true
 
     def extras(self) -> dict[str, Array]:
-        # measured / applied ω where |ω_app| > 0.1 (NaN elsewhere); saturation as 0/1
-        ratio, sat = _ratio_sat(self.yaw_rate, self.u_app, self.limited, self.torque,
-                                self.torque_limit)
+        """This tick's per-run values for the trace (the plant's buffers: valid until the
+        next period; measured / applied ω where |ω_app| > 0.1, NaN elsewhere; saturation as
+        0/1)."""
+        s, g = self.state, self._hitch
+        _extras(self.yaw_rate, self.u_app, self.limited, self.torque, self.torque_limit,
+                s["sensordata"], g.cols, g.k, s["xpos"], self._trolley_ids, self._ratio,
+                self._sat, self._hitch_force, self._trolley_xy)
         out = {
             "wheel_speed": self.wheel_speed, "wheel_cmd": self.wheel_cmd,
-            "slip_long": self._slip, "lateral_vel": self.v_body[:, 1], "yaw_rate_ratio": ratio,
-            "torque": self.torque, "saturated": sat, "qpos": self.state["qpos"],
-            "hitch_force": self._hitch(self.state["sensordata"]),
+            "slip_long": self._slip, "lateral_vel": self.v_body[:, 1],
+            "yaw_rate_ratio": self._ratio, "torque": self.torque, "saturated": self._sat,
+            "qpos": s["qpos"], "hitch_force": self._hitch_force,
         }
         if self.info.n_trolleys:
-            out["trolley_xy"] = self.state["xpos"][:, self._trolley_ids, :2]
+            out["trolley_xy"] = self._trolley_xy
         return out
 
     def _kill(self, i: int, message: str) -> None:
         if self.alive[i]:
             self.alive[i] = False
             self.faults[i] = message
+            self._ids = np.nonzero(self.alive)[0]
 
     def fault(self) -> list[str | None]:
         """Per-simulation fault message of this tick (``None`` = healthy); dead ones stay."""

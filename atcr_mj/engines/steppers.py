@@ -23,13 +23,13 @@ True
   simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
   bit-identical to an ``mj_step`` loop, so both give the same trace.
 
-``read()`` returns ``(N, …)`` arrays of ``sensordata, qpos, qvel, act, actuator_force``, the
-base body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``. They are the
+``read()`` returns ``(N, …)`` arrays of ``sensordata, qpos, qvel, act, ctrl, actuator_force``,
+the base body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``. They are the
 stepper's own buffers, refreshed in place by the next ``step``/``read`` (no copy, no
 allocation per tick: views of the single ``MjData`` or of the batch's bound fields; stacked
 once per read for ``N > 1`` ``MjData``): a caller copies what it keeps across a step. Where
-``live`` is true they *are* the simulation's arrays, so a write to ``act`` is its state at
-the next step; otherwise (``N > 1`` ``MjData``) ``set_act`` writes it back.
+``live`` is true they *are* the simulation's arrays, so a write to ``act`` or ``ctrl`` is its state
+at the next step; otherwise (``N > 1`` ``MjData``) ``set_act``/``set_ctrl`` write them.
 """
 
 from __future__ import annotations
@@ -86,6 +86,7 @@ def _data_buffers(datas: list, base: int) -> tuple[dict[str, Array], list]:
     arrays and, per MjData, the ``(name, source view)`` pairs a read copies."""
     def fields(x) -> dict[str, Array]:  # the MjData arrays are live views of its buffers
         return {"sensordata": x.sensordata, "qpos": x.qpos, "qvel": x.qvel, "act": x.act,
+                "ctrl": x.ctrl,
                 "actuator_force": x.actuator_force, "base_xpos": x.xpos[base],
                 "base_xmat": x.xmat[base], "xpos": x.xpos, "warnings": x.warning.number,
                 "warning_info": x.warning.lastinfo}
@@ -138,7 +139,7 @@ class BatchStepper:
             f, warning = self.f, np.asarray(self.batch.warning)
             self._out = {
                 "sensordata": f["sensordata"], "qpos": f["qpos"], "qvel": f["qvel"],
-                "act": f["act"], "actuator_force": f["actuator_force"],
+                "act": f["act"], "ctrl": f["ctrl"], "actuator_force": f["actuator_force"],
                 "base_xpos": f["xpos"][:, self.base], "base_xmat": f["xmat"][:, self.base],
                 "xpos": f["xpos"],
                 "warnings": warning[..., 1], "warning_info": warning[..., 0], "time": f["time"],

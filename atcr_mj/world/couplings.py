@@ -189,15 +189,15 @@ class HitchGauge:
         rows = [infos] if not isinstance(infos, Sequence) else list(infos)
         info = rows[0]
         cols = [info.sensor_adr[name] for name in info.hitch_sensor_names]
-        self._cols = np.array(cols, dtype=np.int64).reshape(-1, 3)  # [pos, vel, lim] per leg
-        self._k = np.array([[_KIND[r.hitch.coupling], r.hitch.leg_rest, r.hitch.leg_stiffness,
+        self.cols = np.array(cols, dtype=np.int64).reshape(-1, 3)  # [pos, vel, lim] per leg
+        self.k = np.array([[_KIND[r.hitch.coupling], r.hitch.leg_rest, r.hitch.leg_stiffness,
                              r.hitch.leg_damping, r.hitch.leg_spread] for r in rows])
 
     def __call__(self, sensordata: np.ndarray) -> np.ndarray:
         sd = np.asarray(sensordata, dtype=float)
         sd = sd if sd.ndim == 2 else sd.reshape(1, -1)
-        k = self._k if len(self._k) == len(sd) else np.repeat(self._k[:1], len(sd), axis=0)
-        return _hitch(sd, self._cols, k)
+        k = self.k if len(self.k) == len(sd) else np.repeat(self.k[:1], len(sd), axis=0)
+        return _hitch(sd, self.cols, k)
 
 
 def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
@@ -217,11 +217,19 @@ def hitch_force(sensordata: np.ndarray, info: SceneInfo) -> np.ndarray:
 def _hitch(sd, cols, k):  # noqa: ANN001, ANN202
     """:func:`hitch_force` of every row of ``sd`` (``k`` (N, 5): each row's HitchGauge
     constants)."""
-    n = sd.shape[0]
-    out = np.zeros(n)
-    for i in range(n):
+    out = np.zeros(sd.shape[0])
+    hitch_rows(sd, cols, k, out)
+    return out
+
+
+@kernel(inline="always")
+def hitch_rows(sd, cols, k, out):  # noqa: ANN001, ANN201
+    """:func:`_hitch` into ``out`` (N,), which it overwrites (the physics plant's per-tick
+    extras call it inside their kernel)."""
+    for i in range(sd.shape[0]):
         c = k[i]
         if c[0] == 0.0:  # no trolleys
+            out[i] = 0.0
             continue
         if c[0] == 1.0:  # rope: |limit force|
             out[i] = np.abs(sd[i, cols[0, 2]])
@@ -233,4 +241,3 @@ def _hitch(sd, cols, k):  # noqa: ANN001, ANN202
         cos_g = np_min(np_max(cos_g, -1.0), 1.0)  # np.clip: NaN stays
         f2 = t1 * t1 + t2 * t2 + 2.0 * t1 * t2 * cos_g
         out[i] = np.sqrt(np_max(f2, 0.0))
-    return out
