@@ -307,6 +307,7 @@ class PhysicsPlant:
         self.wheel_cmd = np.zeros((self.n, len(self.act)))
         self.limited = np.zeros(self.n, dtype=bool)
         self._ids = np.arange(self.n)  # the live rows (updated by _kill)
+        self._wheel_left = np.asarray(info.wheel_left, dtype=bool)
         # the per-tick kernels write into these buffers (no new arrays per tick); the pose
         # has two, the last period's start and its end, swapped each period
         n, nw = self.n, len(self.act)
@@ -331,7 +332,7 @@ class PhysicsPlant:
     def truth(self) -> dict[str, Array]:
         """This tick's truth (copies: the plant's buffers change with the next period)."""
         return {"q": self.q_true.copy(), "yaw_rate": self.yaw_rate.copy(),
-                "wheel_angle": self.wheel_angle.copy(), "wheel_left": self.info.wheel_left}
+                "wheel_angle": self.wheel_angle.copy(), "wheel_left": self._wheel_left}
 
     # ------------------------------------------------------------------ actuation
     def apply(self, u_cmd: Array, t: float) -> Array:
