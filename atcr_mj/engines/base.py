@@ -160,13 +160,14 @@ class Loop:
         self.length = np.full(n, self.K + 1)
         self.faults: list[str | None] = [None] * n
         self.alive = np.ones(n, dtype=bool)
+        self.n_alive = n  # how many are alive (kept with alive)
         self.d_period: Array | None = None  # d_true of the period that just ended
         self.recorded = 0  # ticks recorded so far
 
     def observe(self) -> Tick | None:
         """Tick ``k``: the non-finite check, then the observer's update with ``u_{k−1}``;
         ``None`` once no simulation is left."""
-        if not self.alive.any():  # every run faulted in the last period
+        if not self.n_alive:  # every run faulted in the last period
             return None
         k, q, truth = self.k, self.q, self.truth
         if all_finite(q, truth["q"]):  # the common case
@@ -175,7 +176,8 @@ class Loop:
             bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
             for i in np.nonzero(bad & self.alive)[0]:
                 self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False
-            if not self.alive.any():
+            self.n_alive = int(self.alive.sum())
+            if not self.n_alive:
                 return None
             q = np.where(bad[:, None], 0.0, q)  # keep NaN out of the other rows' arithmetic
         d_hat, d_hat_dot = self.observer.update(q, self.u_app)
@@ -192,10 +194,9 @@ class Loop:
     def record(self, rec: Trace, phi: Array, e_est: Array, u: Array) -> None:
         """Record this tick (after :meth:`apply`) with the controller's heading ``φ``, its
         own error ``e_est`` and its command ``u``."""
-        tk, k = self.tick, self.k
-        q, ref, plant = tk.truth["q"], tk.ref, self.plant
-        rec.put(  # the reference, rho and bound (time-only tables): at once, in trace()
-            k, t=tk.t, q=q, q_est=tk.q, phi=phi, e=true_error(q, ref, phi), e_est=e_est,
+        tk, k, plant = self.tick, self.k, self.plant
+        rec.put(  # the reference, rho, bound and the true error e: at once, in trace()
+            k, t=tk.t, q=tk.truth["q"], q_est=tk.q, phi=phi, e_est=e_est,
             q_est_cov=self.sensing.covariance, u=u, u_applied=self.u_app,
             d_true=plant.d_true(tk.t) if self.d_period is None else self.d_period,
             d_hat=tk.d_hat, extras=plant.extras(),
@@ -207,6 +208,8 @@ class Loop:
         self.truth, self.q, self.d_period = _substeps(
             self.plant, self.sensing, self.observer, self.u_app, self.h, self.m, self.k,
             self.alive, self.faults, self.length, self.d_times[self.k])
+        if self.faults.count(None) != len(self.faults):
+            self.n_alive = int(self.alive.sum())
         self.k += 1
 
     def trace(self, rec: Trace) -> Trace:
@@ -216,6 +219,8 @@ class Loop:
         after the tick that started it, so every recorded row is the one its tick used)."""
         r, K = self.refs, self.recorded
         rec.fill(K, p_ref=r.p, v_ref=r.v, rho=self.rho, bound=self.bound)
+        if K and "q" in rec.data:  # e of every recorded tick from its q, p_ref and φ
+            rec.data["e"] = pose_error(rec["q"][:K], rec["p_ref"][:K], rec["phi"][:K])
         trace = rec.truncate(self.recorded)
         trace.lengths = np.minimum(self.length, self.recorded)
         trace.faults = list(self.faults)
@@ -320,11 +325,18 @@ def _screen(msgs: list[str | None], k: int, alive: Array, faults: list, length: 
 
 
 def true_error(q: Array, ref: RefSample, phi: Array) -> Array:
-    """``e = [x − x_d, y − y_d, wrap(θ − φ)]`` of the true pose (the controller's own error,
-    from the estimate, is recorded as ``e_est``)."""
-    e = np.empty_like(q)
-    e[:, :2] = q[:, :2] - ref.p
-    e[:, 2] = wrap_angle(q[:, 2] - phi)
+    """``e = [x − x_d, y − y_d, wrap(θ − φ)]`` of the true pose at one tick (the controller's
+    own error, from the estimate, is recorded as ``e_est``): :func:`pose_error` of ``ref.p``."""
+    return pose_error(q, ref.p, phi)
+
+
+def pose_error(q: Array, p_ref: Array, phi: Array) -> Array:
+    """``[x − x_d, y − y_d, wrap(θ − φ)]`` with ``q`` (…, 3), ``p_ref`` (…, 2) and ``phi``
+    (…) broadcast: a tick's ``(N, …)``, or a whole trace's ``(K, N, …)`` (:meth:`Loop.trace`
+    forms the trace's ``e`` at once, element for element what each tick would give)."""
+    e = np.empty(np.broadcast_shapes(q.shape, p_ref.shape[:-1] + (3,), phi.shape + (3,)))
+    e[..., :2] = q[..., :2] - p_ref
+    e[..., 2] = wrap_angle(q[..., 2] - phi)
     return e
 
 

@@ -66,6 +66,9 @@ class DataStepper:
         if not hasattr(self, "_out"):
             self._out, self._views = _data_buffers(self.datas, self.base)
         out, time = self._out, self._out["time"]
+        if self.live:  # one MjData: its own arrays; only the time is a copy
+            time[0] = self.datas[0].time
+            return out
         for i, (x, v) in enumerate(zip(self.datas, self._views, strict=True)):
             time[i] = x.time
             for name, src in v:  # N > 1: each MjData's rows into the stacked buffers
