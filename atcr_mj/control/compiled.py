@@ -129,15 +129,28 @@ def np_max(a: float, b: float) -> float:
 
 
 @kernel
-def all_finite(a, b):  # noqa: ANN001, ANN201
-    """Whether every element of the two 2-D arrays is finite (``np.isfinite(a).all() and
-    np.isfinite(b).all()`` in one call, the loop's per-tick check)."""
-    for x in (a, b):
-        for i in range(x.shape[0]):
-            for j in range(x.shape[1]):
-                if not np.isfinite(x[i, j]):
-                    return False
+def all_finite(a):  # noqa: ANN001, ANN201
+    """Whether every element of the 2-D array ``a`` is finite (``np.isfinite(a).all()`` in
+    one call: the loop's and the plants' per-tick check)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not np.isfinite(a[i, j]):
+                return False
     return True
+
+
+@kernel
+def clip_rows(u, lo, hi):  # noqa: ANN001, ANN201
+    """``np.minimum(np.maximum(u, lo), hi)`` of ``u`` (N, M) with ``lo``, ``hi`` (M,), as a
+    new array: numpy's float ``maximum``/``minimum`` (``a if a >= b or a is NaN else b``, so
+    a NaN propagates) in one call instead of two broadcasting ufuncs."""
+    out = np.empty_like(u)
+    for i in range(u.shape[0]):
+        for j in range(u.shape[1]):
+            x, a, b = u[i, j], lo[j], hi[j]
+            x = x if (x >= a or x != x) else a
+            out[i, j] = x if (x <= b or x != x) else b
+    return out
 
 
 @functools.cache

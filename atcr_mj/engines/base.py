@@ -170,7 +170,7 @@ class Loop:
         if not self.n_alive:  # every run faulted in the last period
             return None
         k, q, truth = self.k, self.q, self.truth
-        if all_finite(q, truth["q"]):  # the common case
+        if all_finite(q) and all_finite(truth["q"]):  # the common case
             q = q.copy()  # as np.where below would: the tick owns its estimate
         else:
             bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.compiled import kernel
+from ..control.compiled import all_finite, clip_rows, kernel
 from ..control.disturbance import Disturbance
 
 Array = np.ndarray
@@ -42,9 +42,9 @@ class KinematicPlant:
         return {"q": self.q.copy()}
 
     def apply(self, u_cmd: Array, t: float) -> Array:
-        """``v`` and ``ω`` clipped to ``±v_max``, ``±w_max`` (``np.clip``'s floats, in two
-        ufunc calls instead of its wrapper's per column)."""
-        u = np.minimum(np.maximum(u_cmd, self._lo), self._hi)
+        """``v`` and ``ω`` clipped to ``±v_max``, ``±w_max`` (``np.clip``'s floats, in one
+        kernel call instead of its wrapper's per column)."""
+        u = clip_rows(np.asarray(u_cmd, dtype=float), self._lo, self._hi)
         self.u = u
         return u.copy()
 
@@ -92,7 +92,7 @@ class KinematicPlant:
         return {}
 
     def fault(self) -> list[str | None]:
-        if np.isfinite(self.q).all():  # the common case: no per-run list to build
+        if all_finite(self.q):  # the common case: no per-run list to build
             return [None] * self.n
         ok = np.isfinite(self.q).all(axis=1)
         return [None if f else "non-finite state" for f in ok]
