@@ -169,11 +169,13 @@ def _read_rows(qpos, qvel, force, adr, wk, theta, wq,  # noqa: ANN001, ANN202
 @kernel
 def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noqa: ANN001, ANN202
                 clamp, act_cols, cmd, kp, ki, limit, alive,
-                q, rate, vb, speed, torque, slip, angle, d_true):
+                q, rate, vb, speed, torque, slip, angle, d_true,
+                warnings, warn0, warn_cols, xmat, xpos, hit):
     """One control period's reading (:func:`_read_rows`, into the buffers ``q`` … ``angle``),
     the anti-windup clamp of the live rows' speed integrators written into ``act`` in place
     (``clamp``: the harness drive; :func:`~atcr_mj.world.robot.clamp_integrator_1` per
-    wheel) and ``d_true`` of the period from ``q_prev`` under ``u`` (:func:`_period`)."""
+    wheel) and ``d_true`` of the period from ``q_prev`` under ``u`` (:func:`_period`);
+    returns the number of live runs with a possible fault (:func:`_suspect_count`)."""
     _read_rows(qpos, qvel, force, adr, wk, theta, wq, q, rate, vb, speed, torque, slip, angle)
     if clamp:
         for i in range(qpos.shape[0]):
@@ -183,6 +185,7 @@ def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noq
                     act[i, c] = clamp_integrator_1(act[i, c], angle[i, j], cmd[i, j], kp[i, 0],
                                                    ki[i, 0], limit[i, j])
     _period_into(q_prev, q, u, h, d_true)
+    return _suspect_count(qpos, qvel, warnings, warn0, warn_cols, xmat, xpos, alive, hit)
 
 
 @kernel
@@ -208,11 +211,21 @@ def _extras(rate, u_app, limited, torque, torque_limit, sd, hitch_cols, hitch_k,
 
 @kernel
 def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
-    """Rows of live runs with a possible fault: a non-finite state, a grown warning counter
-    of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m; :meth:`fault` names it."""
-    n = qpos.shape[0]
-    hit = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
+    """Rows of live runs with a possible fault (:func:`_suspect_count`); :meth:`fault`
+    names it."""
+    hit = np.zeros(qpos.shape[0], dtype=np.bool_)
+    _suspect_count(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive, hit)
+    return np.nonzero(hit)[0]
+
+
+@kernel(inline="always")
+def _suspect_count(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive,  # noqa: ANN001
+                   hit):  # noqa: ANN202
+    """How many live runs have a possible fault, each marked in ``hit``: a non-finite state,
+    a grown warning counter of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m."""
+    count = 0
+    for i in range(qpos.shape[0]):
+        hit[i] = False
         if not alive[i]:
             continue
         bad = zz_mat[i, 8] < 0.5 or z_pos[i, 2] > 0.5
@@ -223,7 +236,8 @@ def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa:
         for w in cols:
             bad = bad or grew_now[i, w] - warn0[i, w] > 0
         hit[i] = bad
-    return np.nonzero(hit)[0]
+        count += bad
+    return count
 
 
 # ----------------------------------------------------------------------------- plant
@@ -307,6 +321,7 @@ class PhysicsPlant:
         self.wheel_cmd = np.zeros((self.n, len(self.act)))
         self.limited = np.zeros(self.n, dtype=bool)
         self._ids = np.arange(self.n)  # the live rows (updated by _kill)
+        self._hit, self._n_suspect = np.zeros(self.n, dtype=bool), -1  # -1: not screened
         self._wheel_left = np.asarray(info.wheel_left, dtype=bool)
         # the per-tick kernels write into these buffers (no new arrays per tick); the pose
         # has two, the last period's start and its end, swapped each period
@@ -357,11 +372,13 @@ class PhysicsPlant:
         s = self.state = self.stepper.read()
         act = s["act"] if self.stepper.live else s["act"].copy()
         q_prev, self.q_true = self.q_true, self._q_pair[self._q_pair[0] is self.q_true]
-        _after_step(s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk,
-                    self._theta, self._wq, q_prev, self.u_app, float(h), self.clamp,
-                    self.act_cols, self.wheel_cmd, self.kp, self.ki, self.torque_limit,
-                    self.alive, self.q_true, self.yaw_rate, self.v_body, self.wheel_speed,
-                    self.torque, self._slip, self.wheel_angle, self._d_true)
+        self._n_suspect = _after_step(
+            s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk, self._theta,
+            self._wq, q_prev, self.u_app, float(h), self.clamp, self.act_cols, self.wheel_cmd,
+            self.kp, self.ki, self.torque_limit, self.alive, self.q_true, self.yaw_rate,
+            self.v_body, self.wheel_speed, self.torque, self._slip, self.wheel_angle,
+            self._d_true, s["warnings"], self._warn0, _WARNING_COLS, s["base_xmat"],
+            s["base_xpos"], self._hit)
         if self.clamp and not self.stepper.live:  # N > 1 MjData: write the clamp back
             self.stepper.set_act(ids, self.act_cols, act[ids][:, self.act_cols])
 
@@ -411,6 +428,8 @@ class PhysicsPlant:
 
     def fault(self) -> list[str | None]:
         """Per-simulation fault message of this tick (``None`` = healthy); dead ones stay."""
+        if not self._n_suspect:  # the common case: the step's own screen found none
+            return list(self.faults)
         s, warn0 = self.state, self._warn0
         assert warn0 is not None  # set by the first read
         for i in _suspects(s["qpos"], s["qvel"], s["warnings"], warn0, _WARNING_COLS,

@@ -55,6 +55,12 @@ class DataStepper:
 
     def step(self, ids: Array, nstep: int) -> dict[int, str]:
         errors = {}
+        if self.live and len(ids) == 1:  # one MjData
+            try:
+                mujoco.mj_step(self.models[0], self.datas[0], nstep=nstep)
+            except mujoco.FatalError as exc:  # pragma: no cover - depends on MuJoCo
+                errors[0] = str(exc)
+            return errors
         for i in ids:
             try:
                 mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
