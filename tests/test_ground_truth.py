@@ -22,7 +22,8 @@ import pytest
 
 from atcr_mj import scenarios
 from atcr_mj.engines.params import SimParams
-from atcr_mj.engines.physics import PhysicsPlant, period_disturbance
+from atcr_mj.engines.physics import PhysicsPlant
+from atcr_mj.engines.readout import period_disturbance
 
 
 def _plant():

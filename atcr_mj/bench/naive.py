@@ -18,7 +18,7 @@ def naive_loop(cfgs: list[ScenarioConfig]) -> dict[str, float]:
     """(c): the loop a user writes — per tick, per simulation, its own N = 1 objects."""
     import mujoco
 
-    from ..engines.physics import yaw_of_quat  # MuJoCo: when a physics run needs it
+    from ..engines.readout import yaw_of_quat  # MuJoCo: when a physics run needs it
 
     clock = Clock()
     n, c0 = len(cfgs), cfgs[0]

@@ -57,7 +57,7 @@ from ..control.kinematics import wrap_angle
 from ..control.reference import WaypointPath
 from ..engines.base import Tick, closed_loop
 from ..engines.params import SimParams
-from ..engines.physics import yaw_of_quat
+from ..engines.readout import yaw_of_quat
 from ..run import make_loop, model_hashes
 from ..trace import Trace
 from ..world.docking_arm import arm_geometry, step_towards, tip_x

@@ -17,7 +17,7 @@ Only ``(x_d, y_d)`` is a command (the paper, Sec. III-B: ``θ_d`` follows from t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -25,9 +25,10 @@ from scipy.interpolate import CubicSpline
 Array = np.ndarray
 
 
-@dataclass(frozen=True)
-class RefSample:
-    """Reference at one instant (batched): position, velocity, acceleration, each (N, 2)."""
+class RefSample(NamedTuple):
+    """Reference at one instant (batched): position, velocity, acceleration, each (N, 2).
+    Immutable; a named tuple rather than a frozen dataclass because the loop builds one a
+    tick (0.3 µs against 1 µs)."""
 
     p: Array
     v: Array

@@ -31,8 +31,7 @@ that computes what the controller computes gets the same trace bit for bit.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -72,10 +71,11 @@ class Plant(Protocol):
     def fault(self) -> list[str | None]: ...
 
 
-@dataclass(frozen=True)
-class Tick:
+class Tick(NamedTuple):
     """What control tick ``k`` offers a controller (and the trace records): the truth, the
-    estimate ``q̂`` (non-finite rows zeroed), the reference and the observer's output."""
+    estimate ``q̂`` (non-finite rows zeroed), the reference and the observer's output.
+    Immutable; a named tuple rather than a frozen dataclass because the loop builds one a
+    tick (0.3 µs against 1.2 µs)."""
 
     k: int
     t: float
@@ -170,9 +170,8 @@ class Loop:
         if not self.n_alive:  # every run faulted in the last period
             return None
         k, q, truth = self.k, self.q, self.truth
-        if all_finite(q) and all_finite(truth["q"]):  # the common case
-            q = q.copy()  # as np.where below would: the tick owns its estimate
-        else:
+        if not (all_finite(q) and all_finite(truth["q"])):  # rare: the common case keeps q
+            # (the sensing model's own new array of this tick: the tick owns its estimate)
             bad = ~(np.isfinite(q).all(axis=1) & np.isfinite(truth["q"]).all(axis=1))
             for i in np.nonzero(bad & self.alive)[0]:
                 self.faults[i], self.length[i], self.alive[i] = "non-finite state", k, False

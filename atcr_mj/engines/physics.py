@@ -38,8 +38,9 @@ contact-point speed, the body side-slip velocity ``v_y^body``, the yaw-rate rati
 on the hitch and the full ``qpos`` (for the video).
 
 The per-tick math (pose, body velocities and slip ratios from the read state, ``d_true``,
-the yaw-rate ratio and saturation, the fault screen) is a handful of numba kernels, each a
-loop over the rows (docs/background/method.md, deviation 12); MuJoCo access stays in the steppers.
+the yaw-rate ratio and saturation, the fault screen) is :mod:`atcr_mj.engines.readout`: a
+few numba kernels, each a loop over the rows, writing into the plant's own buffers
+(docs/background/method.md, deviation 12); MuJoCo access stays in the steppers.
 
 Faults end a simulation (``status: diverged``): a non-finite state, a MuJoCo error or any
 MuJoCo warning (:data:`WARNINGS`: bad qacc/qvel/qpos — MuJoCo then resets the simulation —,
@@ -53,13 +54,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..control.compiled import kernel, ufunc_of
-from ..control.kinematics import unwrap_1
 from ..errors import ConfigError
-from ..world.couplings import HitchGauge, hitch_rows
+from ..world.couplings import HitchGauge
 from ..world.floor import floor_friction_at
-from ..world.robot import clamp_integrator_1
 from .params import SimParams, build_mapper, check_batchable, check_structure
+from .readout import after_step, extras_into, read_rows, suspect_rows
 from .steppers import BatchStepper, DataStepper
 
 Array = np.ndarray
@@ -86,158 +85,6 @@ _WARNING_INFO = {  # what MuJoCo's warning ``lastinfo`` means
     int(mujoco.mjtWarning.mjWARN_BADQVEL): "dof",
     int(mujoco.mjtWarning.mjWARN_BADQPOS): "qpos index",
 }
-
-
-@kernel(inline="always")
-def yaw_1(w: float, x: float, y: float, z: float) -> float:
-    """Yaw of the quaternion ``[w, x, y, z]`` (the scalar kernel of :func:`yaw_of_quat`)."""
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def yaw_of_quat(q: Array) -> Array:
-    """Yaw of quaternions ``[w, x, y, z]`` (…, 4)."""
-    q = np.asarray(q, dtype=float)
-    return ufunc_of(yaw_1, "float64(float64, float64, float64, float64)")(
-        q[..., 0], q[..., 1], q[..., 2], q[..., 3])
-
-
-def period_disturbance(q0: Array, q1: Array, u: Array, h: float) -> Array:
-    """Mean lumped disturbance ``(1/h)∫(q̇ − T(θ)u) dt`` over one period with θ linear in t.
-
-    ``q0``, ``q1`` (N, 3) are the poses at the period's ends, ``u`` (N, 2) the input held
-    over it. ``(1/h)∫cos θ dt = cos θ̄ · sinc(Δθ/2)`` and likewise for sin (module docstring).
-    """
-    return _period(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float),
-                   np.asarray(u, dtype=float), float(h))
-
-
-@kernel
-def _period(q0, q1, u, h):  # noqa: ANN001, ANN202
-    """:func:`period_disturbance` of every row."""
-    out = np.empty((q0.shape[0], 3))
-    _period_into(q0, q1, u, h, out)
-    return out
-
-
-@kernel(inline="always")
-def _period_into(q0, q1, u, h, out):  # noqa: ANN001, ANN202
-    """:func:`_period` into ``out`` (N, 3)."""
-    for i in range(q0.shape[0]):
-        dth = q1[i, 2] - q0[i, 2]
-        mid = q0[i, 2] + 0.5 * dth
-        y = np.pi * (dth / (2 * np.pi))  # np.sinc(x) = sin(πx)/(πx), x = Δθ/(2π)
-        if y == 0.0:
-            y = 2.220446049250313e-16  # np.sinc's guard at x = 0 (float64 eps)
-        s = np.sin(y) / y * u[i, 0]
-        out[i, 0] = (q1[i, 0] - q0[i, 0]) / h - np.cos(mid) * s
-        out[i, 1] = (q1[i, 1] - q0[i, 1]) / h - np.sin(mid) * s
-        out[i, 2] = dth / h - u[i, 1]
-
-
-@kernel
-def _read_rows(qpos, qvel, force, adr, wk, theta, wq,  # noqa: ANN001, ANN202
-               q, rate, vb, speed, torque, slip, angle):
-    """The plant's per-row reading of a stepped state, into the plant's buffers.
-
-    ``adr`` = ``[base qpos adr, base dof adr, W wheel dof adrs, W wheel actuator ids]``,
-    ``wk`` = ``[wheel radius, W lateral wheel positions y_w]``, ``wq`` the wheels' qpos
-    adrs; ``theta`` (the unwrapped heading) is advanced in place. Writes the true pose ``q``
-    (N, 3), the body yaw rate (N,), the body-frame base velocity (N, 2), the wheel speeds,
-    actuator forces, longitudinal slip ratios and wheel angles (N, W) (module docstring).
-    """
-    n, nw = qpos.shape[0], wk.shape[0] - 1
-    a, d, r = adr[0], adr[1], wk[0]
-    for i in range(n):
-        yaw = yaw_1(qpos[i, a + 3], qpos[i, a + 4], qpos[i, a + 5], qpos[i, a + 6])
-        th = unwrap_1(yaw, theta[i])  # the continuous heading
-        theta[i] = th
-        q[i, 0], q[i, 1], q[i, 2] = qpos[i, a], qpos[i, a + 1], th
-        rate[i] = qvel[i, d + 5]  # free joint: body-frame angular velocity
-        vx, vy = qvel[i, d], qvel[i, d + 1]  # world-frame linear velocity of the base origin
-        c, sn = np.cos(th), np.sin(th)
-        vb[i, 0], vb[i, 1] = c * vx + sn * vy, -sn * vx + c * vy
-        for j in range(nw):
-            speed[i, j] = qvel[i, adr[2 + j]]
-            torque[i, j] = force[i, adr[2 + nw + j]]
-            angle[i, j] = qpos[i, wq[j]]
-            rw = r * speed[i, j]
-            v_w = vb[i, 0] - rate[i] * wk[1 + j]  # the contact point's speed
-            den = max(max(np.abs(rw), np.abs(v_w)), 0.05)
-            slip[i, j] = (rw - v_w) / den
-
-
-@kernel
-def _after_step(qpos, qvel, force, act, adr, wk, theta, wq, q_prev, u, h,  # noqa: ANN001, ANN202
-                clamp, act_cols, cmd, kp, ki, limit, alive,
-                q, rate, vb, speed, torque, slip, angle, d_true,
-                warnings, warn0, warn_cols, xmat, xpos, hit):
-    """One control period's reading (:func:`_read_rows`, into the buffers ``q`` … ``angle``),
-    the anti-windup clamp of the live rows' speed integrators written into ``act`` in place
-    (``clamp``: the harness drive; :func:`~atcr_mj.world.robot.clamp_integrator_1` per
-    wheel) and ``d_true`` of the period from ``q_prev`` under ``u`` (:func:`_period`);
-    returns the number of live runs with a possible fault (:func:`_suspect_count`)."""
-    _read_rows(qpos, qvel, force, adr, wk, theta, wq, q, rate, vb, speed, torque, slip, angle)
-    if clamp:
-        for i in range(qpos.shape[0]):
-            if alive[i]:
-                for j in range(act_cols.shape[0]):
-                    c = act_cols[j]
-                    act[i, c] = clamp_integrator_1(act[i, c], angle[i, j], cmd[i, j], kp[i, 0],
-                                                   ki[i, 0], limit[i, j])
-    _period_into(q_prev, q, u, h, d_true)
-    return _suspect_count(qpos, qvel, warnings, warn0, warn_cols, xmat, xpos, alive, hit)
-
-
-@kernel
-def _extras(rate, u_app, limited, torque, torque_limit, sd, hitch_cols, hitch_k,  # noqa: ANN001
-            xpos, trolleys, ratio, sat, hitch, trolley_xy):  # noqa: ANN202
-    """The per-tick extras that need this tick's applied input, into their buffers: measured
-    / applied ω where ``|ω_app| > 0.1`` (NaN elsewhere), the saturation flag (the mapper
-    limited the command, or a wheel's torque is at 99 % of its limit), the hitch force
-    (:func:`~atcr_mj.world.couplings.hitch_rows`) and the trolleys' ``(x, y)``."""
-    n, nw = torque.shape
-    for i in range(n):
-        w = u_app[i, 1]
-        ratio[i] = rate[i] / w if np.abs(w) > 0.1 else np.nan
-        hit = limited[i]
-        for j in range(nw):
-            hit = hit or np.abs(torque[i, j]) >= 0.99 * torque_limit[i, j]
-        sat[i] = 1.0 if hit else 0.0
-        for j in range(trolleys.shape[0]):
-            trolley_xy[i, j, 0] = xpos[i, trolleys[j], 0]
-            trolley_xy[i, j, 1] = xpos[i, trolleys[j], 1]
-    hitch_rows(sd, hitch_cols, hitch_k, hitch)
-
-
-@kernel
-def _suspects(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
-    """Rows of live runs with a possible fault (:func:`_suspect_count`); :meth:`fault`
-    names it."""
-    hit = np.zeros(qpos.shape[0], dtype=np.bool_)
-    _suspect_count(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive, hit)
-    return np.nonzero(hit)[0]
-
-
-@kernel(inline="always")
-def _suspect_count(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive,  # noqa: ANN001
-                   hit):  # noqa: ANN202
-    """How many live runs have a possible fault, each marked in ``hit``: a non-finite state,
-    a grown warning counter of ``cols``, base ``zz < 0.5`` (tilted) or base height > 0.5 m."""
-    count = 0
-    for i in range(qpos.shape[0]):
-        hit[i] = False
-        if not alive[i]:
-            continue
-        bad = zz_mat[i, 8] < 0.5 or z_pos[i, 2] > 0.5
-        for j in range(qpos.shape[1]):
-            bad = bad or not np.isfinite(qpos[i, j])
-        for j in range(qvel.shape[1]):
-            bad = bad or not np.isfinite(qvel[i, j])
-        for w in cols:
-            bad = bad or grew_now[i, w] - warn0[i, w] > 0
-        hit[i] = bad
-        count += bad
-    return count
 
 
 # ----------------------------------------------------------------------------- plant
@@ -310,7 +157,7 @@ class PhysicsPlant:
         self.wheel_radius = info.wheel_radius
         self._qadr, self._dadr = info.base_qpos_adr, info.base_dof_adr
         self._wq = np.asarray(info.wheel_qpos_adrs, dtype=np.int64)
-        # the per-tick kernels' constants, packed once (see _read_rows)
+        # the per-tick kernels' constants, packed once (see read_rows)
         self._adr = np.concatenate([[self._qadr, self._dadr], self.wdof, self.act]).astype(
             np.int64)
         self._wk = np.concatenate([[self.wheel_radius], self.y_w]).astype(float)
@@ -340,7 +187,7 @@ class PhysicsPlant:
         s = self.state = self.stepper.read()
         self._warn0 = s["warnings"].copy()
         self.q_true = self._q_pair[0]
-        _read_rows(s["qpos"], s["qvel"], s["actuator_force"], self._adr, self._wk, self._theta,
+        read_rows(s["qpos"], s["qvel"], s["actuator_force"], self._adr, self._wk, self._theta,
                    self._wq, self.q_true, self.yaw_rate, self.v_body, self.wheel_speed,
                    self.torque, self._slip, self.wheel_angle)
 
@@ -372,7 +219,7 @@ class PhysicsPlant:
         s = self.state = self.stepper.read()
         act = s["act"] if self.stepper.live else s["act"].copy()
         q_prev, self.q_true = self.q_true, self._q_pair[self._q_pair[0] is self.q_true]
-        self._n_suspect = _after_step(
+        self._n_suspect = after_step(
             s["qpos"], s["qvel"], s["actuator_force"], act, self._adr, self._wk, self._theta,
             self._wq, q_prev, self.u_app, float(h), self.clamp, self.act_cols, self.wheel_cmd,
             self.kp, self.ki, self.torque_limit, self.alive, self.q_true, self.yaw_rate,
@@ -407,7 +254,7 @@ class PhysicsPlant:
         next period; measured / applied ω where |ω_app| > 0.1, NaN elsewhere; saturation as
         0/1)."""
         s, g = self.state, self._hitch
-        _extras(self.yaw_rate, self.u_app, self.limited, self.torque, self.torque_limit,
+        extras_into(self.yaw_rate, self.u_app, self.limited, self.torque, self.torque_limit,
                 s["sensordata"], g.cols, g.k, s["xpos"], self._trolley_ids, self._ratio,
                 self._sat, self._hitch_force, self._trolley_xy)
         out = {
@@ -432,7 +279,7 @@ class PhysicsPlant:
             return list(self.faults)
         s, warn0 = self.state, self._warn0
         assert warn0 is not None  # set by the first read
-        for i in _suspects(s["qpos"], s["qvel"], s["warnings"], warn0, _WARNING_COLS,
+        for i in suspect_rows(s["qpos"], s["qvel"], s["warnings"], warn0, _WARNING_COLS,
                            s["base_xmat"], s["base_xpos"], self.alive):  # rarely any
             i = int(i)
             if not (np.isfinite(s["qpos"][i]).all() and np.isfinite(s["qvel"][i]).all()):
