@@ -49,7 +49,7 @@ def test_bench_cli_writes_ratios_timings_and_config(tmp_path, capsys):
     assert res["timings"]["sweep"]["diverged"] == 0
     text = capsys.readouterr().out
     assert "closed_loop_over_bare" in text and "sweep_over_bare" in text
-    assert "kinematic_realtime" in text and "target >= 20.0" in text
+    assert "kinematic_realtime" in text and "target >= 30.0" in text
     if res["nmpc"]["available"]:  # 20 Hz over 0.2 s: the solves at 0, 0.05, ..., 0.2 s
         assert res["nmpc"]["solves"] == 5 and "nmpc (one run, solves sequential): 5 " in text
 

@@ -30,7 +30,7 @@ DEFAULTS: BenchDefaults = {"nsim": 32, "seconds": 4.0, "repeats": 3}
 U_CONST = (0.6, 0.2)  # the tow circle's steady (v, ω): R = 3 m at 0.6 m/s
 TARGETS = {"closed_loop_over_bare": ("<=", 1.10), "naive_over_closed_loop": (">=", 1.8),
            "thread_speedup": (">=", 1.8), "single_run_overhead": ("<=", 1.5),
-           "sweep_over_bare": ("<=", 1.25), "kinematic_realtime": (">=", 20.0)}
+           "sweep_over_bare": ("<=", 1.25), "kinematic_realtime": (">=", 30.0)}
 
 
 def mus(nsim: int) -> Array:
