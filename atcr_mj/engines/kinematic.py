@@ -82,11 +82,13 @@ class KinematicPlant:
         ts = np.asarray(ts, dtype=float).ravel()
         self._d_at = {float(t): i for i, t in enumerate(ts)}
         self._d_vals = self.dist.at(ts)
+        self._d_vals.flags.writeable = False  # d_true hands out its rows, read-only
 
     def d_true(self, t: float) -> Array:
-        """The injected ``d_v(t)`` itself (exogenous: it does not depend on the input)."""
+        """The injected ``d_v(t)`` itself (exogenous: it does not depend on the input); at a
+        time :meth:`expect_d_true` evaluated, a read-only row of its table."""
         i = getattr(self, "_d_at", {}).get(t)
-        return self.dist(t) if i is None else self._d_vals[i].copy()
+        return self.dist(t) if i is None else self._d_vals[i]
 
     def extras(self) -> dict[str, Array]:
         return {}
