@@ -12,7 +12,8 @@ calls a tick makes::
                   or the RK4 of the kinematic plant
     plant         the rest of plant.advance, plus truth and fault: reading MuJoCo's state,
                   the friction schedule, the speed-integrator clamp, d_true of the period
-    record        Loop.record: the true error, the plant's extras, the trace row
+    record        Loop.record: the plant's extras, the trace row (the time-only columns
+                  and the true error are formed once at the end, in the loop's time)
     loop          everything else: the loop's own bookkeeping (observe's checks, the tick
                   record, the while loop), what is left of the wall time
 
