@@ -68,10 +68,10 @@ MEMORY_FRACTION = 0.5
 """Largest share of the physical memory one command may need (refused beyond)."""
 
 # ------------------------------------------------------------------ wall-time model (s)
-KIN_TICK_S = 0.08e-3  # kinematic: the loop's Python per control tick (measured 0.037)
+KIN_TICK_S = 0.08e-3  # kinematic: the loop's Python per control tick (measured 0.030)
 KIN_STEP_S = 0.001e-3  # one RK4 plant step, in the kernel (measured 0.00024)
 KIN_SIM_S = 0.005e-3  # each further simulation of a batch, per tick (measured 0.0032)
-PHYS_TICK_S = 0.2e-3  # physics: the loop's Python per control tick (measured 0.12-0.14)
+PHYS_TICK_S = 0.2e-3  # physics: the loop's Python per control tick (measured 0.10)
 PHYS_STEP_S = 0.06e-3  # one 2 ms MuJoCo step of the robot (bench: 32 µs with 3 trolleys)
 PHYS_TROLLEY_STEP_S = 0.01e-3  # per towed trolley and step (0 / 10 trolleys: 0.17 / 0.63 ms)
 PHYS_SIM_S = 0.02e-3  # each simulation's sensing, EKF and mapper per tick (0.013)
