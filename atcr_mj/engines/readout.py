@@ -152,8 +152,8 @@ def extras_into(rate, u_app, limited, torque, torque_limit, sd, hitch_cols, hitc
 
 @kernel
 def suspect_rows(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive):  # noqa: ANN001, ANN202
-    """Rows of live runs with a possible fault (:func:`_suspect_count`); :meth:`fault`
-    names it."""
+    """Rows of live runs with a possible fault (:func:`_suspect_count`), which
+    :meth:`~atcr_mj.engines.physics.PhysicsPlant.fault` names."""
     hit = np.zeros(qpos.shape[0], dtype=np.bool_)
     _suspect_count(qpos, qvel, grew_now, warn0, cols, zz_mat, z_pos, alive, hit)
     return np.nonzero(hit)[0]
