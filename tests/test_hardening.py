@@ -130,7 +130,34 @@ COMMANDS = {  # every command that owns an output folder, as short as it gets
                "ppc+asmdob", "-q"],
     "calibrate": ["calibrate", "-q"],
     "pareto": ["pareto", "paper_circle", "--quick", "--method", "ppc+asmdob", *FAST],
+    "identify": ["identify", "{log}", "-q"],  # {log}: a 12 s log written by _robot_log
 }
+
+
+def _robot_log(path):
+    """A 12 s log of a kinematic skid-steer (2 s still, then speed steps and turns) with
+    delayed noisy fixes: enough for ``identify`` to fit and write its files."""
+    import numpy as np
+
+    from atcr_mj.identify.log import write_log
+
+    rng = np.random.default_rng(0)
+    h, n, r, b = 0.01, 1200, 0.08, 0.38
+    u = np.zeros((n, 2))
+    for k in range(200, n, 150):
+        u[k:k + 150] = (rng.uniform(0.2, 0.8), rng.choice([0.0, -0.6, 0.6]))
+    wl, wr = (u[:, 0] - u[:, 1] * b / 2) / r, (u[:, 0] + u[:, 1] * b / 2) / r
+    th = np.cumsum(r * (wr - wl) / (2.5 * b)) * h
+    v = r * (wl + wr) / 2
+    x, y = np.cumsum(v * np.cos(th)) * h, np.cumsum(v * np.sin(th)) * h
+    gyro = np.r_[0.0, np.diff(th) / h] + 3e-3 * rng.standard_normal(n)
+    fix = np.full((n, 3), np.nan)
+    fix[8::10] = np.c_[x, y, th][:-8:10] + 0.01 * rng.standard_normal((len(fix[8::10]), 3))
+    return write_log(path, {
+        "t": h * np.arange(n), "segment": np.zeros(n), "floor": np.full(n, "dry"),
+        "mu": np.full(n, 0.8), "trolleys": np.zeros(n), "cmd_v": u[:, 0], "cmd_w": u[:, 1],
+        "wheel_l": wl, "wheel_r": wr, "odom_x": x, "odom_y": y, "odom_th": th, "gyro_z": gyro,
+        "fix_x": fix[:, 0], "fix_y": fix[:, 1], "fix_th": fix[:, 2]})
 
 
 @pytest.mark.parametrize("command", [  # >= 1.5 s each but run and calibrate
@@ -143,7 +170,8 @@ def test_a_users_file_survives_every_command(tmp_path, capsys, command):
     out.mkdir()
     for name, text in USER_FILES.items():
         (out / name).write_text(text)
-    argv = [*COMMANDS[command], "--out", str(out)]
+    argv = [str(_robot_log(tmp_path / "log.npz")) if a == "{log}" else a
+            for a in COMMANDS[command]] + ["--out", str(out)]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "is not empty and no atcr-mj command wrote it" in err
@@ -153,9 +181,9 @@ def test_a_users_file_survives_every_command(tmp_path, capsys, command):
         return
     assert main([*argv, "--force"]) == 0
     written = set(outdir.read_manifest(out)["files"])
-    # --force replaces only the files the command writes (a --no-render run and a compare
-    # write report.md, issue 25); every other file of the user's stays, unlisted
-    replaced = {"report.md"} if command in ("run", "compare") else set()
+    # --force replaces only the files the command writes (a --no-render run, a compare and
+    # identify write report.md, issue 25); every other file of the user's stays, unlisted
+    replaced = {"report.md"} if command in ("run", "compare", "identify") else set()
     assert written and written & set(USER_FILES) == replaced
     kept = {n: t for n, t in USER_FILES.items() if n not in replaced}
     for name, text in kept.items():
