@@ -458,3 +458,22 @@ def test_trolley_drag_from_torques_against_driving_alone():
     assert "(drive force towing - alone)" in e.method
     alone = fit_drag(check_columns({k: v for k, v in a.items()}), [0], R)
     assert not alone.identified and alone.reason == "no segment tows trolleys"
+
+
+def test_trolley_crr_m_is_the_models_through_the_twins_chain():
+    """The harness's chain drags more than ``n Crr m g`` on a log's steady rows (a low-Crr
+    chain still settles 1.5 s after a speed change): with a quiet load cell the physical
+    ``F/(n g)`` misses the Crr*m that made the log; calibrated through the twin's own chain it
+    covers it (what the twin's ``trolley.rolling_resistance`` must be)."""
+    from atcr_mj.identify.drag import calibrate_drag, fit_drag
+    from atcr_mj.identify.generate import Segment, Truth, _robot, generate
+
+    truth = Truth(segments=(Segment("dry", 0.7, 3, 30.0),), rolling_resistance=0.01,
+                  hitch_noise=0.05, seed=101)
+    log = check_columns(generate(truth)[0])
+    crr_m = truth.rolling_resistance * truth.trolley_mass
+    raw = fit_drag(log, [0], 0.095)
+    assert raw.value > 1.01 * crr_m and not raw.covers(crr_m)  # the physical drag, 2.5 % more
+    e = calibrate_drag(raw, log, [0], 0.095, _robot(truth), truth.wheel_accel_max)
+    assert e.name == "trolley_crr_m" and e.covers(crr_m) and abs(e.value / crr_m - 1) < 0.005
+    assert "calibrated through the twin's chain" in e.method and e.hi - e.lo < 0.02

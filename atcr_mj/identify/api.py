@@ -19,7 +19,7 @@ from pathlib import Path
 from .. import outdir
 from ..trace import atomic_write, check_out_dir
 from .chi import fit_chi
-from .drag import fit_drag
+from .drag import calibrate_drag, fit_drag, physical
 from .drive import fit_drive
 from .estimate import Estimate
 from .gains import twin_gains
@@ -52,9 +52,28 @@ def fit_all(log: Log, segments: list[int], robot: str = "") -> dict:
     bias, noise = fit_gyro(log, segments)
     lat, sxy, sth, cost = fit_localisation(log, segments)
     kp, ki, accel, record = twin_gains(log, segments, drive, robot, r, b, limit, per_side)
+    drag = fit_drag(log, segments, r)
     est = {e.name: e for e in (kp, ki, accel, drive.torque_limit, drive.omega_n, drive.zeta,
-                               bias, noise, lat, sxy, sth, fit_drag(log, segments, r))}
+                               bias, noise, lat, sxy, sth,
+                               calibrate_drag(drag, log, segments, r,
+                                              _drive_config(robot, kp, ki, drive),
+                                              float(accel.value) if accel.identified
+                                              else 1e9),
+                               physical(drag))}
     return {"estimates": est, "chi": chis, "drive": drive, "cost": cost, "gains": record}
+
+
+def _drive_config(robot: str, kp: Estimate, ki: Estimate, drive):  # noqa: ANN001, ANN202
+    """The twin's robot config with the identified gains and torque limit (defaults where
+    not identified)."""
+    from ..world.robot import RobotConfig
+
+    cfg = RobotConfig(spec=robot)
+    if kp.identified and ki.identified:
+        cfg.speed_kp, cfg.speed_ki = float(kp.value), float(ki.value)  # type: ignore[arg-type]
+    if drive.torque_limit.identified:
+        cfg.wheel_torque_limit = float(drive.torque_limit.value)
+    return cfg
 
 
 def _twin_configs(est: dict[str, Estimate], keys: dict[str, float], robot_toml: str):  # noqa: ANN202
