@@ -9,6 +9,8 @@ identified twin and with the truth's own parameters (the error floor the log's n
 
     .venv/bin/python tools/identify_recovery.py --seeds 20 --out renders/identify-recovery
 
+(``--first-seed 100`` draws seeds 100-119 instead: develop and tune on those, report 0-19.)
+
 writes ``recovery.md`` and ``recovery.json`` into ``--out``.
 """
 
@@ -79,14 +81,17 @@ def one(seed: int, folder: Path) -> dict:
     return {"seed": seed, "rows": rows, "replay_twin_rms": twin_err["rms_xy"],
             "replay_twin_final": twin_err["final_xy"], "replay_truth_rms": truth_err.rms_xy,
             "replay_truth_final": truth_err.final_xy, "path_m": twin_err["path_m"],
-            "replay_twin_spread": twin_err["spread_xy"], "replay_truth_spread": truth_err.spread_xy}
+            "replay_twin_spread": twin_err["spread_xy"], "replay_truth_spread": truth_err.spread_xy,
+            "gain_iterations": res["gain_iterations"], "dead_ticks": res["dead_ticks"]}
 
 
 def table(runs: list[dict]) -> str:
     from atcr_mj.fmt import sig
 
     names = list(runs[0]["rows"])
-    lines = ["| parameter | truth (seed 0) | estimate (seed 0) | interval (seed 0) | coverage |",
+    s0 = runs[0]["seed"]
+    lines = [f"| parameter | truth (seed {s0}) | estimate (seed {s0}) | interval (seed {s0}) | "
+             "coverage |",
              "|---|---|---|---|---|"]
     for name in names:
         r0 = runs[0]["rows"][name]
@@ -118,13 +123,15 @@ def table(runs: list[dict]) -> str:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--first-seed", type=int, default=0,
+                   help="the first seed (develop on seeds that are not the reported 0-19)")
     p.add_argument("--out", type=Path, default=Path("renders/identify-recovery"))
     a = p.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     runs = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(a.seeds):
+        for seed in range(a.first_seed, a.first_seed + a.seeds):
             runs.append(one(seed, Path(tmp)))
             print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s)", flush=True)
     (a.out / "recovery.json").write_text(json.dumps(runs, indent=1, default=float))
