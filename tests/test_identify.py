@@ -189,6 +189,31 @@ def test_gyro_bias_and_noise_recovered():
     assert not bias.identified and "never stood still" in bias.reason
 
 
+def test_gyro_noise_density_is_not_inflated_by_the_body_rocking_at_standstill():
+    """A standing robot still rocks on its tyres (the harness's: a 0.4-0.5 mrad/s std, as much
+    as 23 % of a quiet gyro's variance): a slow 4 Hz wobble under the white noise must not
+    read as noise density (the plain standstill std read it 11 % high, outside its
+    interval); the differences of consecutive samples cancel it."""
+    cols = unicycle_log(seed=2, seconds=40.0)
+    n = len(cols["t"])
+    for c in ("cmd_v", "cmd_w", "wheel_l", "wheel_r"):
+        cols[c] = np.zeros(n)
+    rng = np.random.default_rng(11)
+    density = 1e-4  # rad/s/sqrt(Hz): 1 mrad/s per sample at 100 Hz
+    rock = 7e-4 * np.sin(2 * math.pi * 4.0 * cols["t"])
+    cols["gyro_z"] = 0.002 + rock + density / math.sqrt(H) * rng.standard_normal(n)
+    bias, noise = fit_gyro(check_columns(cols), [0])
+    assert noise.covers(density) and abs(noise.value / density - 1) < 0.03, noise.text()
+    assert bias.covers(0.002)
+    # the interval is that of 2N/3 degrees of freedom, not N: about 95 % over white noise
+    hits = 0
+    for seed in range(200):
+        g = density / math.sqrt(H) * np.random.default_rng(seed).standard_normal(n)
+        cols["gyro_z"] = g
+        hits += fit_gyro(check_columns(cols), [0])[1].covers(density)
+    assert 180 <= hits <= 198, hits
+
+
 def test_latency_and_sigma_recovered_against_odometry():
     log = check_columns(unicycle_log(latency=0.08, sigma_xy=0.02, sigma_th=0.01,
                                      seconds=120.0))

@@ -2,9 +2,16 @@
 noise density and bias (standing still).
 
 **Gyro.** Standing still (command zero for :data:`STILL_HOLD` s and every wheel slower than
-0.02 rad/s) the gyro reads ``g_k = b + σ_g/√h · n_k`` (the sensing model of
-:mod:`atcr_mj.sensing.sensors`), so ``b̂ = mean(g)`` (interval of a mean) and
-``σ̂_g = std(g) √h`` with the χ² interval ``σ̂_g √((n−1)/χ²_{0.975,0.025; n−1})``.
+0.02 rad/s) the gyro reads ``g_k = ω_k + b + σ_g/√h · n_k`` (the sensing model of
+:mod:`atcr_mj.sensing.sensors`), ``ω_k`` what the body still does: it rocks on its tyres
+(measured in the harness: a 0.4-0.5 mrad/s std at standstill, 16-23 % of the variance of a
+quiet gyro's 1.1 mrad/s per sample, so ``std(g)`` read its density 8-10 % high). So
+``b̂ = mean(g)`` (interval of a mean; the rocking averages out) and the density is taken
+from the differences of consecutive still samples, where the slow rocking cancels (< 0.01 %
+of their variance, measured) and the white noise doubles: ``σ̂_g² = h · mean(Δg²)/2`` over
+the ``N`` differences. Its interval is χ² on ``ν = 2N/3`` degrees of freedom (consecutive
+differences share a sample: ``var(σ̂_g²) = 3σ_g⁴/N`` instead of ``2σ_g⁴/N``):
+``σ̂_g √(ν/χ²_{0.975,0.025; ν})``.
 
 **Localisation.** A pose ``z_j`` logged at ``t_j`` describes the robot at ``t_j − τ``. Over a
 short interval dead reckoning is accurate, so non-overlapping pairs of consecutive fixes
@@ -56,14 +63,17 @@ def _chi2_sigma(s2: float, dof: int) -> tuple[float, float]:
 
 def fit_gyro(log: Log, segments: list[int]) -> tuple[Estimate, Estimate]:
     """``(gyro_bias, gyro_noise_density)`` from the standstill samples."""
-    still = []
+    still, diffs = [], []
     for s in segments:
         rows = log.rows(s)
         v, w = log["cmd_v"][rows], log["cmd_w"][rows]
         ok = steady(v, w, log.dt, STILL_HOLD) & (v == 0) & (w == 0)
         ok &= (np.abs(log["wheel_l"][rows]) < 0.02) & (np.abs(log["wheel_r"][rows]) < 0.02)
-        still.append(log["gyro_z"][rows][ok])
+        g_s = log["gyro_z"][rows]
+        still.append(g_s[ok])
+        diffs.append(np.diff(g_s)[ok[1:] & ok[:-1]])  # consecutive still samples only
     g = np.concatenate(still) if still else np.zeros(0)
+    dg = np.concatenate(diffs) if diffs else np.zeros(0)
     if len(g) < STILL_MIN:
         reason = (f"the robot never stood still long enough ({len(g)} samples with zero "
                   f"command held >= {STILL_HOLD:g} s and wheels stopped, {STILL_MIN} needed)")
@@ -73,10 +83,11 @@ def fit_gyro(log: Log, segments: list[int]) -> tuple[Estimate, Estimate]:
     m, lo, hi = mean_interval(g)
     bias = Estimate("gyro_bias", "rad/s", m, lo, hi, "mean of the standstill gyro",
                     residuals=g - m, n=len(g))
-    s2 = float(np.var(g, ddof=1)) * log.dt
-    slo, shi = _chi2_sigma(s2, len(g) - 1)
+    s2 = float(np.mean(dg**2)) / 2 * log.dt
+    slo, shi = _chi2_sigma(s2, max(int(2 * len(dg) / 3), 1))
     noise = Estimate("gyro_noise_density", "rad/s/sqrt(Hz)", math.sqrt(s2), slo, shi,
-                     "standstill std * sqrt(h), chi-square interval", n=len(g))
+                     "standstill differences: sqrt(h mean(dg^2)/2), chi-square interval on "
+                     "2N/3 degrees of freedom", n=len(dg))
     return bias, noise
 
 
