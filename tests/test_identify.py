@@ -502,3 +502,38 @@ def test_trolley_crr_m_is_the_models_through_the_twins_chain():
     e = calibrate_drag(raw, log, [0], 0.095, _robot(truth), truth.wheel_accel_max)
     assert e.name == "trolley_crr_m" and e.covers(crr_m) and abs(e.value / crr_m - 1) < 0.005
     assert "calibrated through the twin's chain" in e.method and e.hi - e.lo < 0.02
+
+
+def _noisy_map(x: np.ndarray, delta: float, sigma: float) -> np.ndarray:
+    """A twin's apparent response ``y(ln Kp, ln Ki, ln a)`` like the harness's (ζω peaks in
+    Kp, ω² falls with Kp and rises with Ki) plus its chaotic noise: a draw fixed by
+    ``(x, δ)``, as the MuJoCo twin's is."""
+    d = x - np.log([13.0, 450.0, 40.0])
+    y = np.array([0.35 * d[0] + 0.5 * d[1] - 1.5 * d[0] ** 2 + 0.02 * d[2],
+                  -0.8 * d[0] + 1.0 * d[1] + 0.3 * d[1] ** 2, 0.05 * d[0] + 1.0 * d[2]])
+    key = np.frombuffer(np.r_[x, delta].tobytes(), dtype=np.uint32)
+    return y + sigma * np.array([1.0, 1.0, 0.03]) * np.random.default_rng(key).standard_normal(3)
+
+
+def test_gain_matching_covers_the_truth_through_a_noisy_nonlinear_twin():
+    """Indirect inference through a twin whose response is noisy (stick-slip) and not linear:
+    the interval carries the log's error, the truth's own noise draw and the twin's, and
+    covers the truth in >= 90 % of 100 draws (a Broyden Jacobian learnt from the
+    iteration's own small steps walked 34 % away from the truth in a seed)."""
+    from atcr_mj.identify.gains import match
+
+    rng = np.random.default_rng(3)
+    sd_log = np.array([0.02, 0.03, 0.003])
+    cov_log = np.diag(sd_log**2)
+    hits, errs = np.zeros(3), []
+    for trial in range(100):
+        sigma = [0.002, 0.01, 0.02][trial % 3]
+        x_true = np.log([13.0, 450.0, 40.0]) + rng.uniform(-0.2, 0.2, 3)
+        target = (_noisy_map(x_true, 0.5, sigma) + sd_log * rng.standard_normal(3))
+        x0 = x_true + rng.uniform(-0.2, 0.2, 3)  # the rigid formula's start, off by 20 %
+        got = match(lambda x, d, s=sigma: _noisy_map(x, d, s), x0, target, cov_log)
+        assert got is not None
+        hits += (got["lo"] <= x_true) & (x_true <= got["hi"])
+        errs.append(np.abs(got["x"] - x_true))
+    assert np.all(hits >= 90), hits
+    assert np.median(np.array(errs), axis=0)[0] < 0.1  # Kp within 10 % typically
