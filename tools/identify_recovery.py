@@ -47,13 +47,20 @@ def draw(seed: int) -> Truth:
         seed=seed)
 
 
+def realised_latency(t: Truth) -> float:
+    """The latency the log has: the generator delays each fix by whole ticks,
+    ``round(latency/h)`` (:func:`atcr_mj.identify.generate.measure`), so a drawn 0.0428 s is
+    0.04 s in the log."""
+    return round(t.fix_latency / t.h) * t.h
+
+
 def truths_of(t: Truth, facts: dict) -> dict[str, float]:
     """The truth of each reported parameter name."""
     robot = _robot(t)
     out = {"speed_kp": robot.speed_kp, "speed_ki": robot.speed_ki,
            "wheel_accel_max": t.wheel_accel_max,
            "gyro_bias": t.gyro_bias, "gyro_noise_density": t.gyro_noise_density,
-           "fix_latency": t.fix_latency, "fix_sigma_xy": t.fix_sigma_xy,
+           "fix_latency": realised_latency(t), "fix_sigma_xy": t.fix_sigma_xy,
            "fix_sigma_theta": t.fix_sigma_theta, "trolley_crr_m": facts["crr_m"]}
     for seg, chi in zip(t.segments[:3], facts["segment_chi"][:3], strict=True):
         out[f"chi[{seg.floor}, {seg.trolleys} trolleys]"] = chi
@@ -76,7 +83,8 @@ def one(seed: int, folder: Path) -> dict:
     log = read_log(path)
     held = res["held_out_segments"][0]
     trolley = TrolleyConfig(mass=t.trolley_mass, rolling_resistance=t.rolling_resistance)
-    truth_err = replay_segment(log, held, _robot(t), trolley, t.wheel_accel_max, t.fix_latency)
+    truth_err = replay_segment(log, held, _robot(t), trolley, t.wheel_accel_max,
+                               realised_latency(t))
     twin_err = res["replay"][0]
     return {"seed": seed, "rows": rows, "replay_twin_rms": twin_err["rms_xy"],
             "replay_twin_final": twin_err["final_xy"], "replay_truth_rms": truth_err.rms_xy,
