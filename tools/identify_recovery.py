@@ -78,7 +78,7 @@ def one(seed: int, folder: Path) -> dict:
     for name, truth in truths_of(t, facts).items():
         e = est[name]
         rows[name] = {"truth": truth, "value": e["value"], "lo": e["lo"], "hi": e["hi"],
-                      "covered": e["value"] is not None and e["lo"] <= truth <= e["hi"],
+                      "covered": bool(e["value"] is not None and e["lo"] <= truth <= e["hi"]),
                       "reason": e["reason"]}
     log = read_log(path)
     held = res["held_out_segments"][0]
@@ -99,16 +99,20 @@ def table(runs: list[dict]) -> str:
     names = list(runs[0]["rows"])
     s0 = runs[0]["seed"]
     lines = [f"| parameter | truth (seed {s0}) | estimate (seed {s0}) | interval (seed {s0}) | "
-             "coverage |",
-             "|---|---|---|---|---|"]
+             "coverage | median width / truth | median abs error / truth |",
+             "|---|---|---|---|---|---|---|"]
     for name in names:
         r0 = runs[0]["rows"][name]
         ok = [r["rows"][name]["covered"] for r in runs]
         ident = sum(r["rows"][name]["value"] is not None for r in runs)
         est = sig(r0["value"]) if r0["value"] is not None else "not identifiable"
         itv = f"[{sig(r0['lo'])}, {sig(r0['hi'])}]" if r0["value"] is not None else ""
-        lines.append(f"| {name} | {sig(r0['truth'])} | {est} | {itv} | {sum(ok)}/{len(runs)}"
-                     f" ({ident} identified) |")
+        got = [r["rows"][name] for r in runs if r["rows"][name]["value"] is not None]
+        width = np.median([(g["hi"] - g["lo"]) / abs(g["truth"]) for g in got]) if got else np.nan
+        err = np.median([abs(g["value"] - g["truth"]) / abs(g["truth"]) for g in got]) \
+            if got else np.nan
+        lines.append(f"| {name} | {sig(r0['truth'])} | {est} | {itv} | {int(sum(ok))}/{len(runs)}"
+                     f" ({ident} identified) | {100 * width:.3g} % | {100 * err:.3g} % |")
     twin = np.array([r["replay_twin_rms"] for r in runs])
     spread = np.array([r["replay_truth_spread"] for r in runs])
     lines += ["", "Replay of the held-out segment (RMS position error against the log's fixes). "
