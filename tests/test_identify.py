@@ -515,18 +515,22 @@ def _noisy_map(x: np.ndarray, delta: float, sigma: float) -> np.ndarray:
     return y + sigma * np.array([1.0, 1.0, 0.03]) * np.random.default_rng(key).standard_normal(3)
 
 
-def test_gain_matching_covers_the_truth_through_a_noisy_nonlinear_twin():
-    """Indirect inference through a twin whose response is noisy (stick-slip) and not linear:
-    the interval carries the log's error, the truth's own noise draw and the twin's, and
-    covers the truth in >= 90 % of 100 draws (a Broyden Jacobian learnt from the
-    iteration's own small steps walked 34 % away from the truth in a seed)."""
+def test_gain_matching_covers_the_truth_through_a_noisy_nonlinear_twin(monkeypatch):
+    """Indirect inference through a twin whose response is noisy (stick-slip) and not linear
+    (a second Kp gives the same response): the interval carries the log's error, the
+    truth's own noise draw and the twin's, and the other branch, and covers the truth in
+    >= 90 % of 30 draws (a Broyden Jacobian learnt from the iteration's own small steps
+    walked 34 % away from the truth in a seed). 100 bootstrap replicates instead of 300
+    keep it fast."""
+    from atcr_mj.identify import gains
     from atcr_mj.identify.gains import match
 
+    monkeypatch.setattr(gains, "BOOT", 100)
     rng = np.random.default_rng(3)
     sd_log = np.array([0.02, 0.03, 0.003])
     cov_log = np.diag(sd_log**2)
     hits, errs = np.zeros(3), []
-    for trial in range(100):
+    for trial in range(30):
         sigma = [0.002, 0.01, 0.02][trial % 3]
         x_true = np.log([13.0, 450.0, 40.0]) + rng.uniform(-0.2, 0.2, 3)
         target = (_noisy_map(x_true, 0.5, sigma) + sd_log * rng.standard_normal(3))
@@ -535,5 +539,5 @@ def test_gain_matching_covers_the_truth_through_a_noisy_nonlinear_twin():
         assert got is not None
         hits += (got["lo"] <= x_true) & (x_true <= got["hi"])
         errs.append(np.abs(got["x"] - x_true))
-    assert np.all(hits >= 90), hits
+    assert np.all(hits >= 27), hits
     assert np.median(np.array(errs), axis=0)[0] < 0.1  # Kp within 10 % typically

@@ -13,29 +13,37 @@ and the rigid formula's start is near the truth only then; with a dead tick the 
 ``ω_n`` doubles). In logarithms, ``x = ln(Kp, Ki, a)`` and ``y = g(x) = ln(ζω_n, ω_n²,
 a_app)`` of the twin, the target ``y*`` the log's.
 
-**The map is noisy.** Stick-slip makes the plant's response chaotic: the twin's apparent
-``y`` at ``Kp × (1 ± 1e-4)`` (a change no fit can see) differs by 0.1-2 % (measured, by seed),
-and so does the truth's own log, one draw of the same noise. A Broyden-updated Jacobian
-learnt from the iteration's own small steps was mostly that noise: in one seed it walked
-from the start ``Kp`` 13.8 (truth 15.2) to 8.3 in four steps, 34 % off with an interval that
-missed. So (:func:`match`):
+**The map is noisy and not linear.** Stick-slip makes the plant's response chaotic: the
+twin's apparent ``y`` at ``Kp × (1 ± 1e-4)`` (a change no fit can see) differs by 0.02-2 %
+(measured, by seed), and the truth's own log is one draw of the same noise. And ``ζω_n``
+need not be monotonic in ``Kp`` (development truth 101: 66.2 / 67.7 / 64.8 at ``Kp`` × 0.82
+/ 1 / 1.22), so two gains can show the same response. A Broyden-updated Jacobian learnt
+from the iteration's own small, noisy steps walked that seed from the start's ``Kp`` 13.8
+(truth 15.2) to 8.3, 34 % off with an interval that missed. So (:func:`match`):
 
-1. **Jacobian** ``J = ∂y/∂x`` by central differences at the rigid formula's start ``x₀``,
-   ``±`` :data:`FD_STEP` in ``ln Kp`` and ``ln Ki`` (the noise's effect on ``J`` shrinks
-   with the step) and forward in ``ln a`` (whose apparent value hardly has noise).
-2. **Chord steps** ``x ← x + J⁻¹ (y* − g(x))`` (at most ±0.3 per step), :data:`ITERATIONS`
-   evaluations, ``J`` fixed.
-3. **Parametric bootstrap of the twin's noise**: :data:`DRAWS` evaluations at the last
-   ``x`` with ``Kp × (1 + δ)``, ``|δ| ≤ 2e-4``: their mean ``ȳ`` gives the last step
-   ``x̂ = x + J⁻¹ (y* − ȳ)`` and their sample covariance ``S`` the noise of one evaluation.
+1. **Global surrogate.** The twin at the rigid formula's start ``x₀`` and at ``±``
+   :data:`FD_STEP` in ``ln Kp``, ``ln Ki`` (``+`` in ``ln a``); a quadratic in ``ln Kp,
+   ln Ki`` and linear in ``ln a`` (:class:`Surrogate`, the cross term once there are points
+   for it) is fitted to every evaluation, solved for ``y*`` (noise-weighted least squares,
+   :func:`_solve`) and the twin evaluated there, :data:`ITERATIONS` times.
+2. **The twin's noise**: :data:`DRAWS` evaluations at the last ``x`` with ``Kp × (1 + δ)``,
+   ``|δ| ≤ 3e-4``: their mean ``ȳ`` and sample covariance ``S``.
+3. **Local surrogate**: ``ȳ`` and a stencil of :data:`LOCAL_STEP` about ``x``; solved for
+   ``y*``, it gives ``x̂``.
 
-**Interval.** ``x̂ − x_true ≈ J⁻¹ (e_log + c_log − c̄_twin)``: the log fit's measurement error
-``e_log`` (covariance ``Σ_log`` from the intervals of ``ω_n``, ``ζ`` and the profile's
-``a_max``), the truth's own chaotic draw ``c_log`` (covariance ``S``: the same plant) and the
-mean of the twin's draws (``S/K``): ``cov x̂ = J⁻¹ (Σ_log + (1 + 1/K) S) J⁻ᵀ``. The 95 %
-half-width of each ``ln x̂_i`` uses Student's t on the Satterthwaite degrees of freedom of
-that sum (``S`` is estimated from ``K`` draws; ``Σ_log`` is taken as known). Only for
-``drive = "harness"`` robots: a velocity-servo robot keeps its MJCF's servos.
+**Interval** (every error source the method has): ``x̂ − x_true`` comes from the log fit's
+measurement error (covariance ``Σ_log`` from the intervals of ``ω_n``, ``ζ`` and the
+profile's ``a_max``), the truth's own noise draw (``S``: the same plant), the twin's noise
+in every evaluation the surrogate is fitted to (``S``, ``S/K`` for the mean), the
+uncertainty of ``S`` itself (``K`` draws) and the other branch. (a) A parametric bootstrap
+through the local surrogate (:func:`_bootstrap`, :data:`BOOT` replicates): each redraws
+the twin's noise in the local evaluations and the log's target, with ``S`` scaled by
+``(K−1)/χ²_{K−1}``, refits and solves again; the 2.5-97.5 % range of its ``x̂``. (b) The
+profile of the global surrogate, ``Q(x) − Q_min ≤ q²`` with ``Q = (m(x) − y*)ᵀ (Σ_log +
+(1 + 1/K) S)⁻¹ (m(x) − y*)`` and ``q`` the bootstrap's half-width over the linearised
+standard deviation (at least 1.96): a second branch within the noise widens the interval.
+The interval is the hull of (a) and (b). Only for ``drive = "harness"`` robots: a
+velocity-servo robot keeps its MJCF's servos.
 """
 
 from __future__ import annotations
@@ -48,9 +56,11 @@ from .drive import DriveFit, fit_drive
 from .estimate import Z95, Estimate, not_identifiable
 from .log import Log, check_columns
 
-ITERATIONS = 3
-FD_STEP = 0.2  # in ln x
-SPAN = 0.7  # the surrogate's trusted range about the start, in ln x
+ITERATIONS = 2
+FD_STEP = 0.2  # in ln x: the start's stencil
+LOCAL_STEP = 0.07  # in ln x: the stencil about the match
+SPAN = 0.7  # the solutions' range about a surrogate's centre, in ln x
+BOOT = 300
 PROFILE_GRID = 141
 BOOTSTRAP_DELTA: tuple[float, ...] = (-3e-4, -2e-4, -1e-4, 1e-4, 2e-4, 3e-4)
 DRAWS = len(BOOTSTRAP_DELTA)
@@ -146,8 +156,6 @@ def match(evaluate, x0: np.ndarray, target: np.ndarray, cov_log: np.ndarray,  # 
     response is not identified; ``fit_accel=False`` keeps ``a`` at ``x0[2]``. Returns
     ``x̂``, its 95 % interval ``lo``, ``hi`` (in ``ln x``), the noise covariance ``S`` and
     every evaluation."""
-    from scipy.stats import t as student
-
     record: list[dict] = []
     xs: list[np.ndarray] = []
     ys: list[np.ndarray] = []
@@ -164,60 +172,109 @@ def match(evaluate, x0: np.ndarray, target: np.ndarray, cov_log: np.ndarray,  # 
         ys.append(np.array(y, dtype=float))
         ws.append(w)
 
-    stencil = [np.zeros(3)]
-    for i in range(2):
-        for sign in (1, -1):
-            e = np.zeros(3)
-            e[i] = sign * FD_STEP
-            stencil.append(e)
-    if fit_accel:
-        e = np.zeros(3)
-        e[2] = FD_STEP
-        stencil.append(e)
-    for e in stencil:
+    for e in _stencil(FD_STEP, fit_accel):
         y = ev(x0 + e, kind="stencil")
         if y is None:
             return None
         add(x0 + e, y)
-    free = 3 if fit_accel else 2
-    # the metric of y: the log's error (the twin's noise enters once the draws measure it)
     x = x0.copy()
-    for _ in range(ITERATIONS):
+    for _ in range(ITERATIONS):  # the metric of y: the log's error
         x = _solve(Surrogate(xs, ys, ws, x0, fit_accel), x, target, cov_log, x0, fit_accel)
         y = ev(x, kind="step")
         if y is None:
             return None
         add(x, y)
-    draws = [ev(x, d, kind="bootstrap") for d in BOOTSTRAP_DELTA]
+    draws = [ev(x, d, kind="noise") for d in BOOTSTRAP_DELTA]
     if any(d is None for d in draws):
         return None
     dr = np.array(draws)
     k = len(dr)
     s_cov = np.cov(dr.T, ddof=1)
-    add(x, dr.mean(axis=0), float(k))
+    # the local surrogate: the draws' mean at x and a small stencil about it
+    lx, ly, lw = [x.copy()], [dr.mean(axis=0)], [float(k)]
+    for e in _stencil(LOCAL_STEP, fit_accel):
+        if not e.any():
+            continue
+        y = ev(x + e, kind="local")
+        if y is None:
+            return None
+        lx.append(x + e)
+        ly.append(y)
+        lw.append(1.0)
+    local = Surrogate(lx, ly, lw, x, fit_accel)
     cov = cov_log + (1 + 1 / k) * s_cov
-    m = Surrogate(xs, ys, ws, x0, fit_accel)
-    x_hat = _solve(m, x, target, cov, x0, fit_accel)
-    # the quantile: Student's t on the Satterthwaite degrees of freedom at x_hat
+    x_hat = _solve(local, x, target, cov, x, fit_accel)
+    boot = _bootstrap(local, lx, lw, x, x_hat, cov_log, s_cov, k, fit_accel)
+    lo = np.minimum(np.percentile(boot, 2.5, axis=0), x_hat)
+    hi = np.maximum(np.percentile(boot, 97.5, axis=0), x_hat)
+    # the global surrogate of every evaluation: other x with the same response (a second
+    # branch) join the interval through its profile, at the local bootstrap's quantile
+    for xi, yi, wi in zip(lx[1:], ly[1:], lw[1:], strict=True):
+        add(xi, yi, wi)
+    add(x, dr.mean(axis=0), float(k))
+    free = 3 if fit_accel else 2
+    glob = Surrogate(xs, ys, ws, x0, fit_accel)
+    sd_lin = _linear_sd(local, x_hat, cov)
+    q = np.where(sd_lin > 0, (hi - lo) / 2 / np.maximum(sd_lin, 1e-300), Z95)
+    glo, ghi = _profile_interval(glob, x_hat, target, np.linalg.inv(cov[:free, :free]), x0,
+                                 fit_accel, np.maximum(q, Z95))
+    return {"x": x_hat, "lo": np.minimum(lo, glo), "hi": np.maximum(hi, ghi),
+            "local": (lo, hi), "global": (glo, ghi), "noise_cov": s_cov, "record": record}
+
+
+def _linear_sd(m: Surrogate, x: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """The linearised standard deviation of ``x̂`` at ``x``: ``√diag(J⁻¹ Σ J⁻ᵀ)``."""
     try:
-        inv = np.linalg.inv(m.jac(x_hat))
+        inv = np.linalg.inv(m.jac(x))
     except np.linalg.LinAlgError:
-        return None
-    noise = np.diag(inv @ ((1 + 1 / k) * s_cov) @ inv.T)
-    var = np.diag(inv @ cov_log @ inv.T) + noise
-    nu = np.where(noise > 0, var**2 / np.maximum(noise, 1e-300) ** 2 * (k - 1), 1e6)
-    q = student.ppf(0.975, np.clip(nu, 1.0, 1e6))
-    lo, hi = _profile_interval(m, x_hat, target, np.linalg.inv(cov[:free, :free]), x0,
-                               fit_accel, q)
-    return {"x": x_hat, "lo": lo, "hi": hi, "noise_cov": s_cov, "record": record,
-            "half_linear": q * np.sqrt(var)}
+        return np.zeros(3)
+    return np.sqrt(np.maximum(np.diag(inv @ cov @ inv.T), 0.0))
+
+
+def _stencil(step: float, accel: bool) -> list[np.ndarray]:
+    """The centre, ``±step`` in ``ln Kp`` and ``ln Ki``, ``+step`` in ``ln a`` (if fitted)."""
+    out = [np.zeros(3)]
+    for i in range(2):
+        for sign in (1, -1):
+            e = np.zeros(3)
+            e[i] = sign * step
+            out.append(e)
+    if accel:
+        e = np.zeros(3)
+        e[2] = step
+        out.append(e)
+    return out
+
+
+def _bootstrap(local: Surrogate, lx: list, lw: list, centre: np.ndarray, x_hat: np.ndarray,
+               cov_log: np.ndarray, s_cov: np.ndarray, k: int, accel: bool) -> np.ndarray:
+    """:data:`BOOT` parametric bootstrap replicates of ``x̂`` through the local surrogate
+    (module docstring): each redraws the twin's noise in its evaluations and the log's
+    target, with the noise covariance ``c S`` scaled by ``c = (K−1)/χ²_{K−1}`` (``S`` is
+    itself estimated from ``K`` draws), refits the surrogate and solves it again."""
+    from scipy.stats import chi2
+
+    rng = np.random.default_rng(0)
+    fitted = local(np.array(lx))
+    y_hat = local(x_hat)[0]
+    out = []
+    for _ in range(BOOT):
+        c = (k - 1) / chi2.rvs(k - 1, random_state=rng)
+        noise = rng.multivariate_normal(np.zeros(3), c * s_cov, size=len(lx), method="eigh")
+        ys = fitted + noise / np.sqrt(np.array(lw))[:, None]
+        target = y_hat + rng.multivariate_normal(np.zeros(3), cov_log + c * s_cov,
+                                                 method="eigh")
+        m = Surrogate(lx, list(ys), lw, centre, accel)
+        out.append(_solve(m, x_hat, target, cov_log + (1 + 1 / k) * c * s_cov, centre, accel))
+    return np.array(out)
 
 
 def _profile_interval(m: Surrogate, x_hat: np.ndarray, target: np.ndarray,
                       prec: np.ndarray, x0: np.ndarray, accel: bool, q: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """Each coordinate's range over ``{x : Q(x) ≤ q_i²}``, ``Q = (m(x) − y*)ᵀ Σ⁻¹ (m(x) −
-    y*)`` (profile: the other coordinates free), on a grid within :data:`SPAN` of ``x0``;
+    """Each coordinate's range over ``{x : Q(x) − Q_min ≤ q_i²}``, ``Q = (m(x) − y*)ᵀ Σ⁻¹
+    (m(x) − y*)`` (profile: the other coordinates free; ``Q_min > 0`` when the surrogate
+    cannot reach ``y*``), on a grid within :data:`SPAN` of ``x0``;
     the surrogate is linear in ``ln a``, so ``Q`` is minimised over it in closed form."""
     g = np.linspace(-SPAN, SPAN, PROFILE_GRID)
     u1, u2 = np.meshgrid(x0[0] + g, x0[1] + g, indexing="ij")
@@ -231,6 +288,7 @@ def _profile_interval(m: Surrogate, x_hat: np.ndarray, target: np.ndarray,
     else:
         da, r = np.zeros(len(pts)), base
     qmin = np.einsum("ij,jk,ik->i", r, prec, r).reshape(u1.shape)
+    qmin -= min(float(qmin.min()), _q(m, x_hat, target, prec))  # relative to the best fit
     lo, hi = x_hat.copy(), x_hat.copy()
     for i in range(2):
         prof = qmin.min(axis=1 - i)
@@ -248,6 +306,11 @@ def _profile_interval(m: Surrogate, x_hat: np.ndarray, target: np.ndarray,
             lo[2] = min(x_hat[2], float((x_hat[2] + da[ok] - half).min()))
             hi[2] = max(x_hat[2], float((x_hat[2] + da[ok] + half).max()))
     return lo, hi
+
+
+def _q(m: Surrogate, x: np.ndarray, target: np.ndarray, prec: np.ndarray) -> float:
+    r = (m(x)[0] - target)[:len(prec)]
+    return float(r @ prec @ r)
 
 
 def twin_gains(log: Log, segments: list[int], apparent: DriveFit, robot: str, r: float,
@@ -303,9 +366,9 @@ def twin_gains(log: Log, segments: list[int], apparent: DriveFit, robot: str, r:
         return (not_identifiable(*names[0], why, fix), not_identifiable(*names[1], why, fix),
                 accel, [])
     x, lo, hi = np.exp(got["x"]), np.exp(got["lo"]), np.exp(got["hi"])
-    how = (f"indirect inference: the twin's apparent response matched (central-difference "
-           f"Jacobian, {ITERATIONS} chord steps, {DRAWS} draws of the twin's noise; interval "
-           "with the log's error and the truth's and twin's noise)")
+    how = (f"indirect inference: the twin's apparent response matched through surrogates "
+           f"of it ({DRAWS} draws of the twin's noise; interval: parametric bootstrap with "
+           "the log's error and the truth's and twin's noise, and the global profile)")
     kp_e, ki_e = (Estimate(n, u, float(x[i]), float(lo[i]), float(hi[i]), how, n=wn.n)
                   for i, (n, u) in enumerate(names))
     if accel.identified:
