@@ -57,8 +57,8 @@ def fit_all(log: Log, segments: list[int], robot: str = "") -> dict:
                                bias, noise, lat, sxy, sth,
                                calibrate_drag(drag, log, segments, r,
                                               _drive_config(robot, kp, ki, drive),
-                                              float(accel.value) if accel.identified
-                                              else 1e9),
+                                              float(accel.value)  # type: ignore[arg-type]
+                                              if accel.identified else 1e9),
                                physical(drag))}
     return {"estimates": est, "chi": chis, "drive": drive, "cost": cost, "gains": record}
 
