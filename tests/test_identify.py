@@ -189,6 +189,31 @@ def test_gyro_bias_and_noise_recovered():
     assert not bias.identified and "never stood still" in bias.reason
 
 
+def test_gyro_noise_density_is_not_inflated_by_the_body_rocking_at_standstill():
+    """A standing robot still rocks on its tyres (the harness's: a 0.4-0.5 mrad/s std, as much
+    as 23 % of a quiet gyro's variance): a slow 4 Hz wobble under the white noise must not
+    read as noise density (the plain standstill std read it 11 % high, outside its
+    interval); the differences of consecutive samples cancel it."""
+    cols = unicycle_log(seed=2, seconds=40.0)
+    n = len(cols["t"])
+    for c in ("cmd_v", "cmd_w", "wheel_l", "wheel_r"):
+        cols[c] = np.zeros(n)
+    rng = np.random.default_rng(11)
+    density = 1e-4  # rad/s/sqrt(Hz): 1 mrad/s per sample at 100 Hz
+    rock = 7e-4 * np.sin(2 * math.pi * 4.0 * cols["t"])
+    cols["gyro_z"] = 0.002 + rock + density / math.sqrt(H) * rng.standard_normal(n)
+    bias, noise = fit_gyro(check_columns(cols), [0])
+    assert noise.covers(density) and abs(noise.value / density - 1) < 0.03, noise.text()
+    assert bias.covers(0.002)
+    # the interval is that of 2N/3 degrees of freedom, not N: about 95 % over white noise
+    hits = 0
+    for seed in range(200):
+        g = density / math.sqrt(H) * np.random.default_rng(seed).standard_normal(n)
+        cols["gyro_z"] = g
+        hits += fit_gyro(check_columns(cols), [0])[1].covers(density)
+    assert 180 <= hits <= 198, hits
+
+
 def test_latency_and_sigma_recovered_against_odometry():
     log = check_columns(unicycle_log(latency=0.08, sigma_xy=0.02, sigma_th=0.01,
                                      seconds=120.0))
@@ -458,3 +483,61 @@ def test_trolley_drag_from_torques_against_driving_alone():
     assert "(drive force towing - alone)" in e.method
     alone = fit_drag(check_columns({k: v for k, v in a.items()}), [0], R)
     assert not alone.identified and alone.reason == "no segment tows trolleys"
+
+
+def test_trolley_crr_m_is_the_models_through_the_twins_chain():
+    """The harness's chain drags more than ``n Crr m g`` on a log's steady rows (a low-Crr
+    chain still settles 1.5 s after a speed change): with a quiet load cell the physical
+    ``F/(n g)`` misses the Crr*m that made the log; calibrated through the twin's own chain it
+    covers it (what the twin's ``trolley.rolling_resistance`` must be)."""
+    from atcr_mj.identify.drag import calibrate_drag, fit_drag
+    from atcr_mj.identify.generate import Segment, Truth, _robot, generate
+
+    truth = Truth(segments=(Segment("dry", 0.7, 3, 30.0),), rolling_resistance=0.01,
+                  hitch_noise=0.05, seed=101)
+    log = check_columns(generate(truth)[0])
+    crr_m = truth.rolling_resistance * truth.trolley_mass
+    raw = fit_drag(log, [0], 0.095)
+    assert raw.value > 1.01 * crr_m and not raw.covers(crr_m)  # the physical drag, 2.5 % more
+    e = calibrate_drag(raw, log, [0], 0.095, _robot(truth), truth.wheel_accel_max)
+    assert e.name == "trolley_crr_m" and e.covers(crr_m) and abs(e.value / crr_m - 1) < 0.005
+    assert "calibrated through the twin's chain" in e.method and e.hi - e.lo < 0.02
+
+
+def _noisy_map(x: np.ndarray, delta: float, sigma: float) -> np.ndarray:
+    """A twin's apparent response ``y(ln Kp, ln Ki, ln a)`` like the harness's (ζω peaks in
+    Kp, ω² falls with Kp and rises with Ki) plus its chaotic noise: a draw fixed by
+    ``(x, δ)``, as the MuJoCo twin's is."""
+    d = x - np.log([13.0, 450.0, 40.0])
+    y = np.array([0.35 * d[0] + 0.5 * d[1] - 1.5 * d[0] ** 2 + 0.02 * d[2],
+                  -0.8 * d[0] + 1.0 * d[1] + 0.3 * d[1] ** 2, 0.05 * d[0] + 1.0 * d[2]])
+    key = np.frombuffer(np.r_[x, delta].tobytes(), dtype=np.uint32)
+    return y + sigma * np.array([1.0, 1.0, 0.03]) * np.random.default_rng(key).standard_normal(3)
+
+
+def test_gain_matching_covers_the_truth_through_a_noisy_nonlinear_twin(monkeypatch):
+    """Indirect inference through a twin whose response is noisy (stick-slip) and not linear
+    (a second Kp gives the same response): the interval carries the log's error, the
+    truth's own noise draw and the twin's, and the other branch, and covers the truth in
+    >= 90 % of 30 draws (a Broyden Jacobian learnt from the iteration's own small steps
+    walked 34 % away from the truth in a seed). 100 bootstrap replicates instead of 300
+    keep it fast."""
+    from atcr_mj.identify import gains
+    from atcr_mj.identify.gains import match
+
+    monkeypatch.setattr(gains, "BOOT", 100)
+    rng = np.random.default_rng(3)
+    sd_log = np.array([0.02, 0.03, 0.003])
+    cov_log = np.diag(sd_log**2)
+    hits, errs = np.zeros(3), []
+    for trial in range(30):
+        sigma = [0.002, 0.01, 0.02][trial % 3]
+        x_true = np.log([13.0, 450.0, 40.0]) + rng.uniform(-0.2, 0.2, 3)
+        target = (_noisy_map(x_true, 0.5, sigma) + sd_log * rng.standard_normal(3))
+        x0 = x_true + rng.uniform(-0.2, 0.2, 3)  # the rigid formula's start, off by 20 %
+        got = match(lambda x, d, s=sigma: _noisy_map(x, d, s), x0, target, cov_log)
+        assert got is not None
+        hits += (got["lo"] <= x_true) & (x_true <= got["hi"])
+        errs.append(np.abs(got["x"] - x_true))
+    assert np.all(hits >= 27), hits
+    assert np.median(np.array(errs), axis=0)[0] < 0.1  # Kp within 10 % typically

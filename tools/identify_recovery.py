@@ -9,6 +9,8 @@ identified twin and with the truth's own parameters (the error floor the log's n
 
     .venv/bin/python tools/identify_recovery.py --seeds 20 --out renders/identify-recovery
 
+(``--first-seed 100`` draws seeds 100-119 instead: develop and tune on those, report 0-19.)
+
 writes ``recovery.md`` and ``recovery.json`` into ``--out``.
 """
 
@@ -45,13 +47,20 @@ def draw(seed: int) -> Truth:
         seed=seed)
 
 
+def realised_latency(t: Truth) -> float:
+    """The latency the log has: the generator delays each fix by whole ticks,
+    ``round(latency/h)`` (:func:`atcr_mj.identify.generate.measure`), so a drawn 0.0428 s is
+    0.04 s in the log."""
+    return round(t.fix_latency / t.h) * t.h
+
+
 def truths_of(t: Truth, facts: dict) -> dict[str, float]:
     """The truth of each reported parameter name."""
     robot = _robot(t)
     out = {"speed_kp": robot.speed_kp, "speed_ki": robot.speed_ki,
            "wheel_accel_max": t.wheel_accel_max,
            "gyro_bias": t.gyro_bias, "gyro_noise_density": t.gyro_noise_density,
-           "fix_latency": t.fix_latency, "fix_sigma_xy": t.fix_sigma_xy,
+           "fix_latency": realised_latency(t), "fix_sigma_xy": t.fix_sigma_xy,
            "fix_sigma_theta": t.fix_sigma_theta, "trolley_crr_m": facts["crr_m"]}
     for seg, chi in zip(t.segments[:3], facts["segment_chi"][:3], strict=True):
         out[f"chi[{seg.floor}, {seg.trolleys} trolleys]"] = chi
@@ -69,33 +78,41 @@ def one(seed: int, folder: Path) -> dict:
     for name, truth in truths_of(t, facts).items():
         e = est[name]
         rows[name] = {"truth": truth, "value": e["value"], "lo": e["lo"], "hi": e["hi"],
-                      "covered": e["value"] is not None and e["lo"] <= truth <= e["hi"],
+                      "covered": bool(e["value"] is not None and e["lo"] <= truth <= e["hi"]),
                       "reason": e["reason"]}
     log = read_log(path)
     held = res["held_out_segments"][0]
     trolley = TrolleyConfig(mass=t.trolley_mass, rolling_resistance=t.rolling_resistance)
-    truth_err = replay_segment(log, held, _robot(t), trolley, t.wheel_accel_max, t.fix_latency)
+    truth_err = replay_segment(log, held, _robot(t), trolley, t.wheel_accel_max,
+                               realised_latency(t))
     twin_err = res["replay"][0]
     return {"seed": seed, "rows": rows, "replay_twin_rms": twin_err["rms_xy"],
             "replay_twin_final": twin_err["final_xy"], "replay_truth_rms": truth_err.rms_xy,
             "replay_truth_final": truth_err.final_xy, "path_m": twin_err["path_m"],
-            "replay_twin_spread": twin_err["spread_xy"], "replay_truth_spread": truth_err.spread_xy}
+            "replay_twin_spread": twin_err["spread_xy"], "replay_truth_spread": truth_err.spread_xy,
+            "gain_iterations": res["gain_iterations"], "dead_ticks": res["dead_ticks"]}
 
 
 def table(runs: list[dict]) -> str:
     from atcr_mj.fmt import sig
 
     names = list(runs[0]["rows"])
-    lines = ["| parameter | truth (seed 0) | estimate (seed 0) | interval (seed 0) | coverage |",
-             "|---|---|---|---|---|"]
+    s0 = runs[0]["seed"]
+    lines = [f"| parameter | truth (seed {s0}) | estimate (seed {s0}) | interval (seed {s0}) | "
+             "coverage | median width / truth | median abs error / truth |",
+             "|---|---|---|---|---|---|---|"]
     for name in names:
         r0 = runs[0]["rows"][name]
         ok = [r["rows"][name]["covered"] for r in runs]
         ident = sum(r["rows"][name]["value"] is not None for r in runs)
         est = sig(r0["value"]) if r0["value"] is not None else "not identifiable"
         itv = f"[{sig(r0['lo'])}, {sig(r0['hi'])}]" if r0["value"] is not None else ""
-        lines.append(f"| {name} | {sig(r0['truth'])} | {est} | {itv} | {sum(ok)}/{len(runs)}"
-                     f" ({ident} identified) |")
+        got = [r["rows"][name] for r in runs if r["rows"][name]["value"] is not None]
+        width = np.median([(g["hi"] - g["lo"]) / abs(g["truth"]) for g in got]) if got else np.nan
+        err = np.median([abs(g["value"] - g["truth"]) / abs(g["truth"]) for g in got]) \
+            if got else np.nan
+        lines.append(f"| {name} | {sig(r0['truth'])} | {est} | {itv} | {int(sum(ok))}/{len(runs)}"
+                     f" ({ident} identified) | {100 * width:.3g} % | {100 * err:.3g} % |")
     twin = np.array([r["replay_twin_rms"] for r in runs])
     spread = np.array([r["replay_truth_spread"] for r in runs])
     lines += ["", "Replay of the held-out segment (RMS position error against the log's fixes). "
@@ -118,13 +135,15 @@ def table(runs: list[dict]) -> str:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--first-seed", type=int, default=0,
+                   help="the first seed (develop on seeds that are not the reported 0-19)")
     p.add_argument("--out", type=Path, default=Path("renders/identify-recovery"))
     a = p.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     runs = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(a.seeds):
+        for seed in range(a.first_seed, a.first_seed + a.seeds):
             runs.append(one(seed, Path(tmp)))
             print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s)", flush=True)
     (a.out / "recovery.json").write_text(json.dumps(runs, indent=1, default=float))
