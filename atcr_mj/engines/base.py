@@ -204,11 +204,10 @@ class Loop:
 
     def advance(self) -> None:
         """One control period with the applied input held; then tick ``k + 1``."""
-        self.truth, self.q, self.d_period = _substeps(
+        self.truth, self.q, self.d_period, killed = _substeps(
             self.plant, self.sensing, self.observer, self.u_app, self.h, self.m, self.k,
             self.alive, self.faults, self.length, self.d_times[self.k])
-        if self.faults.count(None) != len(self.faults):
-            self.n_alive = int(self.alive.sum())
+        self.n_alive -= killed
         self.k += 1
 
     def trace(self, rec: Trace) -> Trace:
@@ -288,39 +287,42 @@ def closed_loop(loop: Loop, controller: Controller, progress: bool = False,
 
 def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, h: float,
               m: int, k: int, alive: Array, faults: list, length: Array, ts: Array
-              ) -> tuple[dict[str, Array], Array, Array]:
+              ) -> tuple[dict[str, Array], Array, Array, int]:
     """One control period as ``m`` sub-steps (``m = 1``: the period itself), sensing at each
-    and the observer at each but the last (``u`` held); returns the truth, the estimate and
-    ``d_true`` of the period (sampled at the sub-tick times ``ts`` = ``(k + (j + 1)/m) h``).
+    and the observer at each but the last (``u`` held); returns the truth, the estimate,
+    ``d_true`` of the period (sampled at the sub-tick times ``ts`` = ``(k + (j + 1)/m) h``)
+    and how many runs a fault ended in it.
 
     The observer's last update of the period happens at the next control tick, as in the
     single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
     ``m`` sub-ticks (physics: exactly the period mean; kinematic: the mean of the injected
     ``d_v`` at the sub-ticks, where the single-rate loop records ``d_v(t_k)``)."""
-    if m == 1:  # one step: the loop below without its sum (0.0 + d: its -0.0 → +0.0, as there)
-        plant.advance(h)
-        d = 0.0 + plant.d_true(float(ts[0]))
-        _screen(plant.fault(), k, alive, faults, length)
-        truth = plant.truth()
-        return truth, sensing.update(k + 1, truth), d
-    d_sum = np.zeros((len(u_app), 3))
+    d_sum: Array | None = None
+    killed = 0
     for j in range(m):
         plant.advance(h / m)
-        d_sum += plant.d_true(float(ts[j]))
-        _screen(plant.fault(), k, alive, faults, length)
+        d = plant.d_true(float(ts[j]))
+        d_sum = 0.0 + d if d_sum is None else d_sum + d  # 0.0 + d: a new array, −0.0 → +0.0
+        killed += _screen(plant.fault(), k, alive, faults, length)
         truth = plant.truth()
         q = sensing.update(k * m + j + 1, truth)
         if j < m - 1:
             observer.update(np.where(np.isfinite(q), q, 0.0), u_app)
-    return truth, q, d_sum / m
+    assert d_sum is not None  # m >= 1
+    return truth, q, (d_sum if m == 1 else d_sum / m), killed
 
 
-def _screen(msgs: list[str | None], k: int, alive: Array, faults: list, length: Array) -> None:
-    """End each live run with a fault message of period ``k`` (its trace: ``k + 1`` ticks)."""
-    if msgs.count(None) != len(msgs):  # the common case, no fault, skips the scan
-        for i in np.nonzero(alive)[0]:
-            if msgs[i] is not None:
-                faults[i], length[i], alive[i] = msgs[i], k + 1, False
+def _screen(msgs: list[str | None], k: int, alive: Array, faults: list, length: Array) -> int:
+    """End each live run with a fault message of period ``k`` (its trace: ``k + 1`` ticks);
+    returns how many it ended."""
+    if msgs.count(None) == len(msgs):  # the common case, no fault, skips the scan
+        return 0
+    killed = 0
+    for i in np.nonzero(alive)[0]:
+        if msgs[i] is not None:
+            faults[i], length[i], alive[i] = msgs[i], k + 1, False
+            killed += 1
+    return killed
 
 
 def true_error(q: Array, ref: RefSample, phi: Array) -> Array:
