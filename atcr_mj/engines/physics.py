@@ -137,7 +137,7 @@ class PhysicsPlant:
         self.act = np.asarray(info.wheel_actuator_ids)
         a = self.act  # the wheels' ctrl columns: a slice where consecutive (no fancy index)
         consecutive = a.size > 0 and np.array_equal(a, np.arange(a[0], a[0] + a.size))
-        self._act_cols = slice(int(a[0]), int(a[0]) + a.size) if consecutive else a
+        self._ctrl_cols = slice(int(a[0]), int(a[0]) + a.size) if consecutive else a
         self.wdof = np.asarray(info.wheel_dof_adrs)
         self.y_w = np.where(info.wheel_left, 1.0, -1.0) * info.half_track  # lateral wheel pos.
         # per wheel: the actuator's force limit (the harness drive: robot.wheel_torque_limit)
@@ -204,10 +204,7 @@ class PhysicsPlant:
         wheel, u_app, limited, _ = self.mapper(u_cmd)
         self.wheel_cmd, self.u_app, self.limited = wheel, u_app, limited
         ids = self._ids
-        if len(ids) == self.n and self.stepper.live:  # the common case: write ctrl in place
-            self.state["ctrl"][:, self._act_cols] = wheel
-        else:
-            self.stepper.set_ctrl(ids, self.act, wheel if len(ids) == self.n else wheel[ids])
+        self.stepper.set_ctrl(ids, self._ctrl_cols, wheel if len(ids) == self.n else wheel[ids])
         return u_app.copy()
 
     def advance(self, h: float) -> None:

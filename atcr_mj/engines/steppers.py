@@ -23,13 +23,14 @@ True
   simulations on a thread pool (``--engine batch``, sweeps). ``mujoco.batch`` is
   bit-identical to an ``mj_step`` loop, so both give the same trace.
 
-``read()`` returns ``(N, …)`` arrays of ``sensordata, qpos, qvel, act, ctrl, actuator_force``,
-the base body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``. They are the
+``read()`` returns ``(N, …)`` arrays of ``sensordata, qpos, qvel, act, actuator_force``, the
+base body's ``xpos``/``xmat``, all ``xpos``, the warning counters and ``time``. They are the
 stepper's own buffers, refreshed in place by the next ``step``/``read`` (no copy, no
 allocation per tick: views of the single ``MjData`` or of the batch's bound fields; stacked
 once per read for ``N > 1`` ``MjData``): a caller copies what it keeps across a step. Where
-``live`` is true they *are* the simulation's arrays, so a write to ``act`` or ``ctrl`` is its state
-at the next step; otherwise (``N > 1`` ``MjData``) ``set_act``/``set_ctrl`` write them.
+``live`` is true they *are* the simulation's arrays, so a write to ``act`` is its state at the
+next step; otherwise (``N > 1`` ``MjData``) ``set_act`` writes it. ``set_ctrl``'s columns
+may be a slice (the wheels' consecutive actuators: no fancy-index assignment).
 """
 
 from __future__ import annotations
@@ -48,19 +49,17 @@ class DataStepper:
         self.datas = [s.make_data() for s in scenes]
         self.base = base_body
         self.live = len(self.datas) == 1  # read() returns views of the one MjData
+        self._ctrl = [d.ctrl for d in self.datas]  # live views, fetched once
 
-    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+    def set_ctrl(self, ids: Array, act: Array | slice, ctrl: Array) -> None:
+        if self.live and len(ids) == 1:  # one MjData: one assignment of its (1, nu) view
+            self._ctrl[0][None][:, act] = ctrl
+            return
         for i, c in zip(ids, ctrl, strict=True):
-            self.datas[i].ctrl[act] = c
+            self._ctrl[i][act] = c
 
     def step(self, ids: Array, nstep: int) -> dict[int, str]:
         errors = {}
-        if self.live and len(ids) == 1:  # one MjData
-            try:
-                mujoco.mj_step(self.models[0], self.datas[0], nstep=nstep)
-            except mujoco.FatalError as exc:  # pragma: no cover - depends on MuJoCo
-                errors[0] = str(exc)
-            return errors
         for i in ids:
             try:
                 mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
@@ -72,12 +71,9 @@ class DataStepper:
         if not hasattr(self, "_out"):
             self._out, self._views = _data_buffers(self.datas, self.base)
         out, time = self._out, self._out["time"]
-        if self.live:  # one MjData: its own arrays; only the time is a copy
-            time[0] = self.datas[0].time
-            return out
         for i, (x, v) in enumerate(zip(self.datas, self._views, strict=True)):
             time[i] = x.time
-            for name, src in v:  # N > 1: each MjData's rows into the stacked buffers
+            for name, src in v:  # N > 1 (one MjData: none): its rows into the stacked buffers
                 out[name][i] = src
         return out
 
@@ -95,7 +91,6 @@ def _data_buffers(datas: list, base: int) -> tuple[dict[str, Array], list]:
     arrays and, per MjData, the ``(name, source view)`` pairs a read copies."""
     def fields(x) -> dict[str, Array]:  # the MjData arrays are live views of its buffers
         return {"sensordata": x.sensordata, "qpos": x.qpos, "qvel": x.qvel, "act": x.act,
-                "ctrl": x.ctrl,
                 "actuator_force": x.actuator_force, "base_xpos": x.xpos[base],
                 "base_xmat": x.xmat[base], "xpos": x.xpos, "warnings": x.warning.number,
                 "warning_info": x.warning.lastinfo}
@@ -129,9 +124,14 @@ class BatchStepper:
         self.live = True  # read() returns the bound fields themselves
         self._error = mujoco.batch.SimulationError
 
-    def set_ctrl(self, ids: Array, act: Array, ctrl: Array) -> None:
+    def set_ctrl(self, ids: Array, act: Array | slice, ctrl: Array) -> None:
         c = self.f["ctrl"]
-        c[np.ix_(ids, act)] = ctrl
+        if len(ids) == len(c):  # every simulation
+            c[:, act] = ctrl
+        elif isinstance(act, slice):
+            c[np.asarray(ids), act] = ctrl
+        else:
+            c[np.ix_(ids, act)] = ctrl
 
     def step(self, ids: Array, nstep: int) -> dict[int, str]:
         if getattr(self, "_dirty", False):
@@ -148,7 +148,7 @@ class BatchStepper:
             f, warning = self.f, np.asarray(self.batch.warning)
             self._out = {
                 "sensordata": f["sensordata"], "qpos": f["qpos"], "qvel": f["qvel"],
-                "act": f["act"], "ctrl": f["ctrl"], "actuator_force": f["actuator_force"],
+                "act": f["act"], "actuator_force": f["actuator_force"],
                 "base_xpos": f["xpos"][:, self.base], "base_xmat": f["xmat"][:, self.base],
                 "xpos": f["xpos"],
                 "warnings": warning[..., 1], "warning_info": warning[..., 0], "time": f["time"],
