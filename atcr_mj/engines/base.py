@@ -297,19 +297,25 @@ def _substeps(plant: Plant, sensing: Sensing, observer: Observer, u_app: Array, 
     single-rate loop; ``d_true`` of the period is the mean of the plant's ``d_true`` at the
     ``m`` sub-ticks (physics: exactly the period mean; kinematic: the mean of the injected
     ``d_v`` at the sub-ticks, where the single-rate loop records ``d_v(t_k)``)."""
-    d_sum: Array | None = None
+    if m == 1:  # the hot path (every control-rate run): the loop below for j = 0, without
+        # its Python bookkeeping (~1.5 µs a tick, 5 % of a 1 kHz kinematic run); 0.0 + d is
+        # the sum's first step (a new array, −0.0 → +0.0) and d / 1 = d
+        plant.advance(h)
+        d = 0.0 + plant.d_true(float(ts[0]))
+        killed = _screen(plant.fault(), k, alive, faults, length)
+        truth = plant.truth()
+        return truth, sensing.update(k + 1, truth), d, killed
+    d_sum = np.zeros((len(u_app), 3))
     killed = 0
     for j in range(m):
         plant.advance(h / m)
-        d = plant.d_true(float(ts[j]))
-        d_sum = 0.0 + d if d_sum is None else d_sum + d  # 0.0 + d: a new array, −0.0 → +0.0
+        d_sum += plant.d_true(float(ts[j]))
         killed += _screen(plant.fault(), k, alive, faults, length)
         truth = plant.truth()
         q = sensing.update(k * m + j + 1, truth)
         if j < m - 1:
             observer.update(np.where(np.isfinite(q), q, 0.0), u_app)
-    assert d_sum is not None  # m >= 1
-    return truth, q, (d_sum if m == 1 else d_sum / m), killed
+    return truth, q, d_sum / m, killed
 
 
 def _screen(msgs: list[str | None], k: int, alive: Array, faults: list, length: Array) -> int:
